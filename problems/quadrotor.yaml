@@ -89,6 +89,20 @@ start:
   point: [0, 0, 1, 1, 0, 0, 0, 0, 0, 0]
 
 certificate:
-  route: lmi
+  # The local route (certification doc, section 3): error coordinates z = (v - r, altitude
+  # error, vertical velocity, vector part of the attitude error against the level hover
+  # attitude), qw charted on the unit-quaternion manifold (qw > 0 on D), the remainder
+  # sector-bounded on D x {|w_i| <= disturbance_bound}, w = (rdot, r_ff).
+  route: local
   workspace: {y1: [-2, 9], y2: [-4, 4]}
+  error_coordinates:
+    - {name: ev1, expr: vx - r1, bound: 1}
+    - {name: ev2, expr: vy - r2, bound: 1}
+    - {name: ez, expr: pz - z0, bound: 0.5}
+    - {name: evz, expr: vz, bound: 0.5}
+    - {name: ax, expr: qx, bound: 0.25}
+    - {name: ay, expr: qy, bound: 0.25}
+    - {name: az, expr: qz, bound: 0.25}
+  chart: {qw: sqrt(1 - qx**2 - qy**2 - qz**2)}
+  disturbance_bound: 6
   mu: auto

@@ -71,6 +71,7 @@ class _Run:
     guarantee: str = "No guarantee: the certificate's conditions do not all hold."
     interface: dict[str, object] = field(default_factory=dict)
     sector: Fraction | None = None
+    sector_w: Fraction | None = None
     dynamics_local: object = None
     black_box: object = None
     started: float = field(default_factory=time.perf_counter)
@@ -255,6 +256,8 @@ def _pipeline(run: _Run) -> None:
         return
     dynamics = _error_dynamics(run)
     lam_top = _stability(run, dynamics)
+    if run.problem.certificate.route == "local":
+        _sector(run, dynamics)  # after the cheap stability check: the bounds take time
     answers = _sweep(run, dynamics, lam_top)
     _conclude(run, rom_filter, dynamics, answers)
 
@@ -348,7 +351,8 @@ def _error_dynamics(run: _Run):
         raise _Stop from None
     detail = f"z = ({', '.join(dynamics.names)}), w = {dynamics.w_kind}"
     if local:
-        detail += f", phi = {[sp.sstr(e) for e in dynamics.phi]}"
+        text = str([sp.sstr(e) for e in dynamics.phi])
+        detail += f", phi = {text if len(text) <= 400 else text[:400] + ' ... (truncated)'}"
     run.add(
         Condition(
             "linear_error_dynamics",
@@ -359,8 +363,6 @@ def _error_dynamics(run: _Run):
             detail=detail,
         )
     )
-    if local:
-        _sector(run, dynamics)
     run.coordinates = tuple(
         {"name": n, "expr": sp.sstr(e), "bound": None if b is None else sp.sstr(b)}
         for n, e, b in zip(dynamics.names, dynamics.expressions, dynamics.bounds, strict=True)
@@ -372,7 +374,7 @@ def _error_dynamics(run: _Run):
 
 
 def _sector(run: _Run, dynamics) -> None:
-    """The sector bound ||phi(z)|| <= L ||z|| on the domain, by the sound bounder."""
+    """The sector bound ||phi|| <= L ||z|| (+ L_w ||w||) on the domain, by the sound bounder."""
     from romsynth.synthesis.local import sector_bound
 
     run.dynamics_local = dynamics
@@ -380,36 +382,62 @@ def _sector(run: _Run, dynamics) -> None:
     if result is None:
         run.sector = Fraction(0)
         q = Quantity("L", 0.0, "symbolic", "phi = 0: no remainder", exact="0")
-    elif result.upper is None:
-        run.sector = None
-        q = Quantity("L", result.lower, "sampled", f"sector bound NOT proved: {result.reason}")
-    else:
-        run.sector = exact.to_fraction(float(result.upper))
-        how = (
-            "sup over D of ||M(z)||_2 with phi = M(z) z (exact factor)"
-            if dynamics.M is not None
-            else "sup over D of ||d phi / dz||_2 (mean value theorem)"
-        )
-        q = Quantity(
-            "L",
-            result.upper,
-            "interval",
-            how,
-            exact=exact.fraction_text(run.sector),
-            lower=result.lower,
-            ratio=result.ratio,
-        )
+        _sector_condition(run, q, None)
+        return
+    on_w = dynamics.phi_depends_on_w
+    domain = "D x {|w_i| <= w_bound}" if on_w else "D"
+    how = (
+        f"sup over {domain} of ||d phi / dz||_2 (mean value theorem)"
+        if dynamics.M is None
+        else "sup over D of ||M(z)||_2 with phi = M(z) z (exact factor)"
+    )
+    q = _sector_quantity("L", result.z, how)
+    run.sector = None if q.label != "interval" else exact.to_fraction(float(q.value))
+    qw = None
+    if result.w is not None:
+        qw = _sector_quantity("L_w", result.w, f"sup over {domain} of ||d phi / dw||_2")
+        run.sector_w = None if qw.label != "interval" else exact.to_fraction(float(qw.value))
+    _sector_condition(run, q, qw)
+
+
+def _sector_quantity(name: str, result, how: str) -> Quantity:
+    if result.upper is None:
+        return Quantity(name, result.lower, "sampled", f"NOT proved: {result.reason}")
+    return Quantity(
+        name,
+        result.upper,
+        "interval",
+        how,
+        exact=exact.fraction_text(exact.to_fraction(float(result.upper))),
+        lower=result.lower,
+        ratio=result.ratio,
+    )
+
+
+def _sector_condition(run: _Run, q: Quantity, qw: Quantity | None) -> None:
     run.constants.append(q)
     ok = run.sector is not None
+    statement = "||phi(z)|| <= L ||z|| on the domain D = {|z_i| <= bound_i}"
+    detail = f"L = {q.value:.6g} ({q.how})" if ok else f"L {q.how}"
+    label = q.label
+    if qw is not None:
+        run.constants.append(qw)
+        ok = ok and run.sector_w is not None
+        statement = (
+            "||phi(z, w)|| <= L ||z|| + L_w ||w|| on D x {|w_i| <= w_bound} "
+            f"(w_bound = {float(run.dynamics_local.w_bound):.6g})"
+        )
+        detail += f"; L_w = {qw.value:.6g} ({qw.how})"
+        label = _weakest([q.label, qw.label])
     run.add(
         Condition(
             "sector_bound",
-            "||phi(z)|| <= L ||z|| on the domain D = {|z_i| <= bound_i}",
+            statement,
             "certification doc, section 3 (S-procedure)",
             ok,
-            q.label,
+            label,
             value=q.value,
-            detail=f"L = {q.value:.6g} ({q.how})" if ok else q.how,
+            detail=detail,
         )
     )
     if not ok:
@@ -469,7 +497,13 @@ def _sweep(run: _Run, dynamics, top: float):
     p = run.problem
     E = dynamics.E if not _w_vanishes(run, dynamics) else sp.zeros(dynamics.size, 0)
     solver = str(p.certificate.option("solver"))
-    if p.certificate.route == "local" and run.sector:
+    if p.certificate.route == "local" and run.sector_w is not None:
+        from romsynth.synthesis.sector import JointSectorProgram
+
+        program = JointSectorProgram(
+            dynamics.A, E, dynamics.C, float(run.sector), float(run.sector_w), solver
+        )
+    elif p.certificate.route == "local" and run.sector:
         program = SectorProgram(dynamics.A, E, dynamics.C, float(run.sector), solver)
     else:
         program = BoundedRealProgram(dynamics.A, E, dynamics.C, solver)
@@ -497,6 +531,9 @@ def _sweep(run: _Run, dynamics, top: float):
         answers += _refine_edge(program, grid, answers, run)
     run.stage(f"LMI sweep: {len(answers)} of {len(run.sweep)} answers passed the exact check")
     if not answers:
+        detail = f"no solver answer at any of {len(grid)} decay rates passed the exact check"
+        if p.certificate.route == "local" and run.sector:
+            detail += _sector_tolerance(run, dynamics, E, solver, float(grid[0]))
         run.add(
             Condition(
                 "lyap2",
@@ -504,11 +541,43 @@ def _sweep(run: _Run, dynamics, top: float):
                 "eq. (lyap2)",
                 False,
                 "sdp+check",
-                detail=f"no solver answer at any of {len(grid)} decay rates passed the exact check",
+                detail=detail,
             )
         )
         raise _Stop
     return answers
+
+
+def _sector_tolerance(run: _Run, dynamics, E, solver: str, lam: float, steps: int = 12) -> str:
+    """The clashing numbers of a failed sector LMI: the largest fraction t of the sound
+    sector bounds (L, L_w) for which the LMI still passes the exact check at lambda."""
+    from romsynth.synthesis.lmi import SectorProgram
+    from romsynth.synthesis.sector import JointSectorProgram
+
+    L, Lw = float(run.sector), None if run.sector_w is None else float(run.sector_w)
+
+    def passes(t: float) -> bool:
+        if Lw is None:
+            program = SectorProgram(dynamics.A, E, dynamics.C, t * L, solver)
+        else:
+            program = JointSectorProgram(dynamics.A, E, dynamics.C, t * L, t * Lw, solver)
+        _, check = program.solve_checked(lam)
+        return check is not None and check.holds
+
+    if not passes(1e-6):
+        return f"; even a vanishing sector bound fails at lambda = {lam:.4g}"
+    low, high = 1e-6, 1.0
+    for _ in range(steps):
+        mid = math.sqrt(low * high)
+        low, high = (mid, high) if passes(mid) else (low, mid)
+    limit = f"L <= {low * L:.4g}" + ("" if Lw is None else f", L_w <= {low * Lw:.4g}")
+    return (
+        f"; at lambda = {lam:.4g} the sector LMI passes only up to {limit}, while the sound "
+        f"bound is L = {L:.4g}"
+        + ("" if Lw is None else f", L_w = {Lw:.4g}")
+        + f" ({1 / low:.3g} times too large): shrink the domain D (and the disturbance box), "
+        "or speed up the tracking loop"
+    )
 
 
 def _refine_edge(program, grid, answers, run: _Run, steps: int = 8) -> list:
@@ -893,6 +962,21 @@ def _outcome(run: _Run, rom_filter, dynamics, answer, check, bounds: _Bounds) ->
         return _Outcome(answer, check, beta, mu, None, None, None, v0, beta.reason)
     wbar = model.wbar(beta.s)
     iota = gamma * wbar * wbar
+    w_box = _w_box(dynamics)
+    if w_box is not None and wbar > w_box:
+        return _Outcome(
+            answer,
+            check,
+            beta,
+            mu,
+            iota,
+            wbar,
+            None,
+            v0,
+            f"the disturbance bound wbar = {float(wbar):.6g} exceeds the box w_bound = "
+            f"{float(w_box):.6g} over which the sector bound L_w was taken (raise "
+            "certificate.disturbance_bound, which raises L and L_w, or slow the filter)",
+        )
     delta = (
         Fraction(0) if bounds.delta.value is None else exact.to_fraction(float(bounds.delta.value))
     )
@@ -900,6 +984,12 @@ def _outcome(run: _Run, rom_filter, dynamics, answer, check, bounds: _Bounds) ->
         return _Outcome(answer, check, beta, mu, iota, wbar, None, v0, "mu_max <= 0")
     c = thm.inflation(alpha, mu, iota, sigma, delta)
     return _Outcome(answer, check, beta, mu, iota, wbar, c, v0, "")
+
+
+def _w_box(dynamics) -> Fraction | None:
+    """The declared box |w_i| <= w_bound of a remainder that depends on w (local route)."""
+    bound = getattr(dynamics, "w_bound", None)
+    return None if bound is None else exact.to_fraction(float(bound))  # the box the bounder used
 
 
 def _beta_max(dynamics, check) -> Fraction | None:
@@ -1033,6 +1123,12 @@ def _record_lmi(run: _Run, outcome: _Outcome) -> None:
         title = (
             "the sector decay LMI [[A'P + PA + lambda P + tau L^2 I, PE, P], "
             "[E'P, -gamma I, 0], [P, 0, -tau I]] <= 0 holds"
+        )
+    if getattr(check, "sector_w", None) is not None:
+        extra["L_w"] = exact.fraction_text(check.sector_w)
+        title = (
+            "the joint sector decay LMI [[A'P + PA + lambda P + 2 tau L^2 I, PE, P], "
+            "[E'P, (2 tau L_w^2 - gamma) I, 0], [P, 0, -tau I]] <= 0 holds"
         )
     run.add(
         Condition(
@@ -1263,6 +1359,20 @@ def _domain_condition(run: _Run, dynamics, outcome: _Outcome) -> None:
             else (f"largest reach / bound = {worst[1]:.4g} (coordinate {worst[0]})"),
         )
     )
+    w_box = _w_box(dynamics)
+    if w_box is not None and outcome.wbar is not None:
+        run.add(
+            Condition(
+                "w_in_box",
+                "||w|| <= wbar stays inside the box |w_i| <= w_bound of the sector bound",
+                "mean value theorem on D x W (certification doc, section 3)",
+                outcome.wbar <= w_box,
+                "interval",
+                value=float(outcome.wbar),
+                margin=float(w_box - outcome.wbar),
+                detail=f"wbar = {float(outcome.wbar):.6g}, w_bound = {float(w_box):.6g}",
+            )
+        )
 
 
 def _constants(run: _Run, check, outcome: _Outcome, bounds: _Bounds) -> None:

@@ -20,9 +20,8 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     from romsynth.describe import describe_filter, describe_model, describe_synthesis
     from romsynth.model import derive_model
     from romsynth.safety import filter_diagnostics, problem_filter
-    from romsynth.spec import load_problem
 
-    problem = load_problem(args.problem)
+    problem = _load_problem(args.problem)
     synthesized, refusal = None, None
     if problem.interface.synthesis is not None:
         from romsynth.synthesis.interface import SynthesisRefusal, synthesize_interface
@@ -46,9 +45,8 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from romsynth.limits import run_limited
-    from romsynth.spec import load_problem
 
-    problem = load_problem(args.problem)  # bad input: exit 2 before any work or file
+    problem = _load_problem(args.problem)  # bad input: exit 2 before any work or file
     out = Path(args.out) if args.out else Path("reports") / problem.name
     if out.exists() and (
         not out.is_dir() or (any(out.iterdir()) and not (out / "certificate.json").exists())
@@ -115,7 +113,7 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
             write_report(folder.path, args.problem)
             folder.commit()
     except RomsynthError as exc:
-        print(f"romsynth: error: {exc}", file=sys.stderr)
+        print(f"romsynth: error: {_located(exc, args.problem)}", file=sys.stderr)
         return exc.exit_code
     except Exception:  # an internal failure: exit 3, with the traceback for a bug report
         import traceback
@@ -130,6 +128,154 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
     else:
         _print_certificate(certificate, out)
     return EXIT_OK if certificate.status == "certified" else EXIT_NEGATIVE
+
+
+def _load_problem(path):
+    """Load and validate a problem file; also refuse numbers without a floating-point value.
+
+    The loader keeps every number exact; the later stages (filters, bounds, the solver,
+    the emitted code) compute in double precision, where exp(800) is inf and sqrt(-1) has
+    no value. Such data is bad input (exit 2), named by file, line and field.
+    """
+    import yaml
+
+    from romsynth.errors import ProblemError
+    from romsynth.spec import load_problem
+
+    try:
+        problem = load_problem(path)
+    except yaml.YAMLError as exc:  # raised before the loader's own handling (a reader error)
+        raise _yaml_refusal(exc, path) from None
+    bad = _unrepresentable(problem)
+    if bad is not None:
+        from romsynth.spec.yamlsafe import format_path, load_yaml_text
+
+        field, expr, why = bad
+        line = None
+        try:
+            from pathlib import Path
+
+            line = load_yaml_text(Path(path).read_text(encoding="utf-8"), str(path)).line_of(field)
+        except (OSError, ValueError, RomsynthError):
+            pass
+        text = str(expr)
+        text = text if len(text) <= 60 else text[:57] + "..."
+        hint = (
+            "the model must be real"
+            if "real" in why
+            else "every computation after loading is in double precision; rescale the "
+            "problem (other units) or simplify the expression"
+        )
+        raise ProblemError(
+            f"the number {text} {why}: {hint}",
+            format_path(field),
+            str(path),
+            line,
+        )
+    return problem
+
+
+def _yaml_refusal(exc, path):
+    """A YAML error that escaped the loader (PyYAML's reader refuses control characters
+    such as NUL when the loader is built) as bad input, with the line."""
+    from pathlib import Path
+
+    from romsynth.errors import ProblemError
+
+    position = getattr(exc, "position", None)
+    line = None
+    if isinstance(position, int):
+        try:
+            text = Path(path).read_bytes().decode("utf-8", errors="replace")
+            line = text.count("\n", 0, position) + 1
+        except OSError:
+            pass
+    reason = " ".join(str(getattr(exc, "problem", None) or exc).split()[:12])
+    code = getattr(exc, "character", None)
+    if isinstance(code, int):  # a ReaderError: the code point of the character refused
+        reason = f"unacceptable character U+{code:04X}: control characters are not allowed"
+    return ProblemError(f"not valid YAML: {reason}", "", str(path), line)
+
+
+_RENAMED = {"combination": "combine", "synthesis": "synthesize"}
+
+
+def _unrepresentable(problem):
+    """(field path, number, reason) of the first number in the problem without a finite
+    real double value, or None. Every numeric subexpression is checked, not only the
+    largest: exp(1000)/(1 + exp(1000)) is 1, but its parts overflow when evaluated."""
+    import dataclasses
+
+    import sympy as sp
+
+    def numbers(expr, path):
+        if isinstance(expr, sp.MatrixBase):
+            for i in range(expr.rows):
+                for j in range(expr.cols):
+                    yield from numbers(expr[i, j], path + ((i,) if expr.cols == 1 else (i, j)))
+            return
+        if not isinstance(expr, sp.Basic):
+            return
+        for node in sp.preorder_traversal(expr):
+            if isinstance(node, sp.Basic) and node.is_number:
+                yield path, node
+
+    def walk(value, path):
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            for f in dataclasses.fields(value):
+                if f.name in ("source", "options", "symbols"):
+                    continue
+                yield from walk(getattr(value, f.name), path + (_RENAMED.get(f.name, f.name),))
+        elif isinstance(value, tuple):
+            for i, item in enumerate(value):
+                if (
+                    isinstance(item, tuple)
+                    and len(item) == 2
+                    and isinstance(item[0], str | sp.Symbol)
+                ):
+                    yield from walk(item[1], path + (str(item[0]),))
+                else:
+                    yield from walk(item, path + (i,))
+        elif isinstance(value, sp.Basic | sp.MatrixBase):
+            yield from numbers(value, path)
+
+    for path, node in walk(problem, ()):
+        if path[:2] == ("certificate", "workspace"):
+            continue  # already checked as finite constants by the loader
+        why = _no_double(node)
+        if why:
+            return path, node, why
+    return None
+
+
+def _no_double(number) -> str:
+    """Why ``number`` has no finite real double value ('' when it has one)."""
+    import sympy as sp
+
+    if number.is_Rational:
+        big = max(abs(number.p), number.q) > 10**308
+        return "lies beyond the floating-point range (+-1.8e308)" if big else ""
+    if number.is_real is False:
+        return "is not a real number"
+    try:
+        value = sp.N(number, 15)
+    except (TypeError, ValueError, ArithmeticError, RecursionError):
+        return "cannot be evaluated"
+    re_part, im_part = value.as_real_imag()
+    if im_part != 0 and abs(im_part) > 1e-12 * max(abs(re_part), 1):
+        return "is not a real number"
+    if not re_part.is_finite or abs(re_part) > sys.float_info.max:
+        return "lies beyond the floating-point range (+-1.8e308)"
+    return ""
+
+
+def _located(exc: RomsynthError, problem_path) -> RomsynthError:
+    """A ProblemError raised after loading (no file yet) names the problem file."""
+    from romsynth.errors import ProblemError
+
+    if isinstance(exc, ProblemError) and exc.file is None and problem_path:
+        return exc.located(str(problem_path))
+    return exc
 
 
 def _emit_into(folder, problem, certificate):
@@ -212,10 +358,9 @@ def _cmd_emit(args: argparse.Namespace) -> int:
     from romsynth.emit import emit, verify_emitted
     from romsynth.output import OutputFolder
     from romsynth.safety import problem_filter
-    from romsynth.spec import load_problem
     from romsynth.sweep import cert_problem
 
-    problem = load_problem(args.problem)
+    problem = _load_problem(args.problem)
     out = Path(args.out) if args.out else Path("reports") / problem.name
     certificate = None
     if (out / "certificate.json").exists():
@@ -272,6 +417,14 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 
     print(f"verifying {args.certificate} against {args.problem}")
     report = verify(args.certificate, args.problem, progress=print)
+    if report.negative:
+        # never exit 0 for a certificate that claims no guarantee
+        if report.ok:
+            print("CONFIRMED NOT CERTIFIED: the certificate's negative verdict was re-checked")
+        else:
+            failing = [c.key for c in report.checks if not c.holds]
+            print(f"REJECTED: the negative verdict does not hold up: {', '.join(failing)}")
+        return EXIT_NEGATIVE
     if report.ok:
         print("VERIFIED: every condition of the certificate was re-established independently")
         return EXIT_OK
@@ -286,10 +439,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from romsynth.output import OutputFolder
-    from romsynth.spec import load_problem
     from romsynth.sweep import Overrides, run_sweep
 
-    problem = load_problem(args.problem)
+    problem = _load_problem(args.problem)
     alphas = _floats(args.alpha, "--alpha") if args.alpha else [float(problem.safety.alpha)]
     start = tuple(_floats(args.start, "--start")) if args.start else None
     overrides = Overrides(None, args.mu, args.epsilon, start, args.horizon)
@@ -440,7 +592,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.run(args)
     except RomsynthError as exc:
-        print(f"romsynth: error: {exc}", file=sys.stderr)
+        print(f"romsynth: error: {_located(exc, getattr(args, 'problem', None))}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("romsynth: interrupted", file=sys.stderr)

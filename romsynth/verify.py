@@ -64,6 +64,7 @@ class VerifyReport:
     """All re-checked conditions; ``ok`` when every one holds."""
 
     checks: tuple[Check, ...]
+    negative: bool = False  # the certificate claims no guarantee; ok = its verdict confirmed
 
     @property
     def ok(self) -> bool:
@@ -81,6 +82,7 @@ class _Checker:
         self.problem_path = problem_path
         self.progress = progress
         self.checks: list[Check] = []
+        self.negative = False
 
     def record(self, key: str, holds: bool, detail: str) -> bool:
         check = Check(key, bool(holds), detail)
@@ -137,7 +139,7 @@ def verify(
     checker = _Checker(cert, raw, str(problem_path), progress)
     with contextlib.suppress(_Failed):  # a failed check that later ones depend on
         _run(checker)
-    return VerifyReport(tuple(checker.checks))
+    return VerifyReport(tuple(checker.checks), checker.negative)
 
 
 def _read_certificate(path: str | Path) -> Certificate:
@@ -165,6 +167,9 @@ def _run(ck: _Checker) -> None:
             else f"!= certificate {cert.problem_sha256[:16]}..."
         ),
     )
+    if cert.status == "not_certified" and cert.route in ("lmi", "local"):
+        _run_negative(ck)
+        return
     ck.require(
         "claims_certified",
         cert.status == "certified",
@@ -185,6 +190,76 @@ def _run(ck: _Checker) -> None:
     _check_theorem(ck, model, dyn, bounds)
     _check_start(ck, model, dyn, P)
     _check_domain(ck, dyn, P)
+
+
+def _run_negative(ck: _Checker) -> None:
+    """A not-certified certificate: re-establish what its negative verdict rests on.
+
+    The error dynamics it records are recomputed and compared; a failed gain precondition
+    (the loop decays no faster than alpha) is decided exactly by the Hurwitz determinants
+    of A + (alpha/2) I. Failures that rest on an infeasible SDP or on a fixed point that
+    does not close cannot be re-proved without a solver: they are named, not confirmed.
+    """
+    ck.negative = True
+    failing = [c for c in ck.cert.conditions if not c.holds]
+    ck.record(
+        "negative_verdict",
+        bool(failing),
+        "the certificate claims no guarantee; it names the failing conditions: "
+        + (", ".join(c.key for c in failing) or "none (inconsistent)"),
+    )
+    if not failing:
+        raise _Failed
+    keys = {c.key for c in failing}
+    if "linear_error_dynamics" in keys or "route" in keys or not ck.cert.matrices.get("A"):
+        ck.record(
+            "negative_scope",
+            True,
+            "the verdict rests on a refusal before the error dynamics; nothing more to re-check",
+        )
+        return
+    problem = _with_interface(ck, load_problem_bytes(ck.raw, ck.problem_path))
+    model = derive_model(problem)
+    dyn = _check_matrices(ck, model, bound_sector=False)
+    if "decay_above_alpha" in keys:
+        alpha = Fraction(str(problem.safety.alpha))
+        hurwitz = _is_hurwitz(
+            dyn.A + sp.Rational(alpha.numerator, 2 * alpha.denominator) * sp.eye(dyn.A.shape[0])
+        )
+        ck.require(
+            "decay_above_alpha",
+            not hurwitz,
+            "confirmed exactly: A + (alpha/2) I is not Hurwitz (its Hurwitz determinants are "
+            "not all positive), so no lambda > alpha exists"
+            if not hurwitz
+            else "NOT confirmed: A + (alpha/2) I is Hurwitz, a decay above alpha exists",
+        )
+    rest = sorted(keys - {"decay_above_alpha"})
+    if rest:
+        ck.record(
+            "negative_unproved",
+            True,
+            "not re-provable without a solver (an infeasible SDP, a bound or a fixed point "
+            f"that does not close): {', '.join(rest)}",
+        )
+
+
+def _is_hurwitz(M: sp.Matrix) -> bool:
+    """All roots in the open left half plane: Routh-Hurwitz on the exact characteristic
+    polynomial (leading coefficient 1, every Hurwitz determinant > 0)."""
+    lam = sp.Symbol("_s")
+    coeffs = [sp.nsimplify(c) for c in sp.Poly(M.charpoly(lam).as_expr(), lam).all_coeffs()]
+    n = len(coeffs) - 1
+    a = coeffs  # a[0] s^n + a[1] s^(n-1) + ... + a[n]
+    if any(c <= 0 for c in a):
+        return False
+    H = sp.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            k = 2 * (j + 1) - (i + 1)
+            if 0 <= k <= n:
+                H[i, j] = a[k]
+    return all(H[:k, :k].det() > 0 for k in range(1, n + 1))
 
 
 def _with_interface(ck: _Checker, problem):
@@ -232,6 +307,8 @@ class _Dynamics:
     kind: str
     vanishes: bool
     sector: Fraction | None = None  # the confirmed sector bound L (local route)
+    sector_w: Fraction | None = None  # the confirmed L_w when the remainder depends on w
+    w_bound: Fraction | None = None  # the box |w_i| <= w_bound of L and L_w
 
 
 def _coordinates(model: SymbolicModel) -> tuple[tuple[str, ...], sp.Matrix, tuple]:
@@ -290,11 +367,9 @@ def _recompute_dynamics(model: SymbolicModel) -> _Dynamics:
     return _Dynamics(names, T, bounds, A, E, C, kind, vanishes)
 
 
-def _recompute_local(ck: _Checker, model: SymbolicModel) -> _Dynamics:
-    """Local route: A = d zdot/dz at 0 and the remainder phi, by linsolve and series."""
+def _recompute_local(ck: _Checker, model: SymbolicModel, bound_sector: bool = True) -> _Dynamics:
+    """Local route: A, E at (0, 0) and the remainder phi, by linsolve and differentiation."""
     import dataclasses
-
-    from romsynth.bounds import Box, sup_spectral_norm
 
     p = model.problem
     names, T, bounds = _coordinates(model)
@@ -303,52 +378,35 @@ def _recompute_local(ck: _Checker, model: SymbolicModel) -> _Dynamics:
     x, r = list(p.fom.states), list(p.interface.reference)
     r_ff = list(p.interface.feedforward or ())
     z = [sp.Symbol(n, real=True) for n in names]
-    y = list(p.rom.states)
-    system = [pi - yi for pi, yi in zip(p.rom.state_projection, y, strict=True)]
-    system += [t - zi for t, zi in zip(T, z, strict=True)]
-    (solution,) = sp.linsolve(system, x)
-    inverse = dict(zip(x, solution, strict=True))
+    inverse = _local_inverse(ck, p, T, z)
     rdot = [sp.Symbol(f"{s.name}_dot", real=True) for s in r]
     zdot = T.jacobian(x) * sp.Matrix(model.closed_loop) + T.jacobian(r) * sp.Matrix(rdot)
-    G = sp.Matrix([sp.expand(sp.simplify(e.subs(inverse))) for e in zdot])
-    E_rdot = G.jacobian(rdot)
-    E_ff = G.jacobian(r_ff) if r_ff else sp.zeros(len(z), 0)
-    rest = (G - E_rdot * sp.Matrix(rdot) - (E_ff * sp.Matrix(r_ff) if r_ff else 0 * G)).expand()
-    if rest.free_symbols - set(z):
-        raise ValueError("the remainder depends on more than the error coordinates")
-    zero = {s: 0 for s in z}
-    A = rest.jacobian(z).subs(zero)
-    phi = (rest - A * sp.Matrix(z)).expand()
+    G = zdot.subs(inverse)
+    w = rdot + r_ff
+    if G.free_symbols - set(z) - set(w):
+        raise ValueError("the error dynamics depend on more than z and w")
+    zero = {s: 0 for s in z + w}
+    A = G.jacobian(z).subs(zero).applyfunc(sp.simplify)
+    E_rdot = G.jacobian(rdot).subs(zero).applyfunc(sp.simplify)
+    E_ff = G.jacobian(r_ff).subs(zero).applyfunc(sp.simplify) if r_ff else sp.zeros(len(z), 0)
+    linear = A * sp.Matrix(z) + E_rdot * sp.Matrix(rdot)
+    if r_ff:
+        linear += E_ff * sp.Matrix(r_ff)
+    phi = G - linear
+    if any(sp.simplify(e.subs(zero)) != 0 for e in G):
+        raise ValueError("z = 0, w = 0 is not an equilibrium of the error dynamics")
     C = sp.Matrix(p.rom.control_projection - sp.Matrix(r)).subs(inverse).jacobian(z)
-    if r_ff and (E_rdot + E_ff).is_zero_matrix:
-        kind, E = "jkd", E_rdot
+    on_w = bool(phi.free_symbols & set(w))
+    if on_w:
+        kind = "rdot_and_rff" if r_ff else "rdot"
+        E = E_rdot.row_join(E_ff) if r_ff else E_rdot
+        w_used = w if r_ff else rdot
+    elif r_ff and (E_rdot + E_ff).is_zero_matrix:
+        kind, E, w_used = "jkd", E_rdot, []
     elif not r_ff or E_ff.is_zero_matrix:
-        kind, E = "rdot", E_rdot
+        kind, E, w_used = "rdot", E_rdot, []
     else:
-        kind, E = "rdot_and_rff", E_rdot.row_join(E_ff)
-    sector = Fraction(0)
-    if not phi.is_zero_matrix:
-        # phi(z) = M(z) z with M the mean of d phi/dz along the segment [0, z]
-        s = sp.Symbol("_t", positive=True)
-        jac = phi.jacobian(z).subs({zi: s * zi for zi in z}, simultaneous=True)
-        M = jac.applyfunc(lambda e: sp.integrate(sp.expand(e), (s, 0, 1)))
-        box = Box(tuple(z), tuple(-float(b) for b in bounds), tuple(float(b) for b in bounds))
-        result = sup_spectral_norm(M, box, time_limit=VERIFY_TIME)
-        claimed = ck.optional("L")
-        holds = (
-            result.upper is not None and claimed is not None and Fraction(result.upper) <= claimed
-        )
-        ck.require(
-            "sector_bound",
-            holds,
-            f"re-bounded: sup ||phi||/||z|| <= {result.upper} <= claimed L = "
-            f"{None if claimed is None else float(claimed)}"
-            if holds
-            else f"cannot confirm the claimed sector bound L = "
-            f"{None if claimed is None else float(claimed)}: the recomputed sound bound is "
-            f"{result.upper} (sampled {result.lower})",
-        )
-        sector = claimed
+        kind, E, w_used = "rdot_and_rff", E_rdot.row_join(E_ff), []
     dyn = _Dynamics(
         names,
         T,
@@ -359,7 +417,92 @@ def _recompute_local(ck: _Checker, model: SymbolicModel) -> _Dynamics:
         kind,
         kind == "jkd" and model.discrepancy.verdict.exact,
     )
-    return dataclasses.replace(dyn, sector=sector)
+    phi = phi.applyfunc(lambda e: sp.expand(e) if e.is_polynomial(*z, *w) else e)
+    if not bound_sector or phi.applyfunc(sp.simplify).is_zero_matrix:
+        return dataclasses.replace(dyn, sector=Fraction(0))
+    if on_w:
+        return _joint_sector(ck, dyn, phi, z, w_used, bounds, p.certificate.disturbance_bound)
+    return dataclasses.replace(dyn, sector=_z_sector(ck, phi, z, bounds))
+
+
+def _local_inverse(ck: _Checker, p, T: sp.Matrix, z: list) -> dict:
+    """x = Phi(y, z, r): the declared chart (checked invariant here), the rest by linsolve."""
+    x = list(p.fom.states)
+    chart = dict(p.certificate.chart or ())
+    dynamics = dict(zip(x, p.fom.dynamics, strict=True))
+    for key, value in chart.items():
+        drift = dynamics[key] - sum(sp.diff(value, s) * dynamics[s] for s in x)
+        ok = sp.simplify(drift.subs(chart)) == 0
+        ck.require(
+            "chart_invariant",
+            ok,
+            f"the manifold {key} = {sp.sstr(value)} is invariant under the FOM for every input"
+            if ok
+            else f"the chart {key} = {sp.sstr(value)} is not invariant under the FOM",
+        )
+    rest = [s for s in x if s not in chart]
+    y = list(p.rom.states)
+    system = [pi - yi for pi, yi in zip(p.rom.state_projection, y, strict=True)]
+    system += [t - zi for t, zi in zip(T, z, strict=True)]
+    (solution,) = sp.linsolve([e.subs(chart) for e in system], rest)
+    inverse = dict(zip(rest, solution, strict=True))
+    for key, value in chart.items():
+        inverse[key] = value.subs(inverse)
+    return inverse
+
+
+def _z_sector(ck: _Checker, phi: sp.Matrix, z: list, bounds) -> Fraction | None:
+    """phi(z) = M(z) z with M the mean of d phi/dz along [0, z] (or sup ||d phi/dz||)."""
+    from romsynth.bounds import Box, sup_spectral_norm
+
+    if all(e.is_polynomial(*z) for e in phi):
+        s = sp.Symbol("_t", positive=True)
+        jac = phi.jacobian(z).subs({zi: s * zi for zi in z}, simultaneous=True)
+        M = jac.applyfunc(lambda e: sp.integrate(sp.expand(e), (s, 0, 1)))
+    else:
+        M = phi.jacobian(z)
+    box = Box(tuple(z), tuple(-float(b) for b in bounds), tuple(float(b) for b in bounds))
+    result = sup_spectral_norm(M, box, time_limit=VERIFY_TIME)
+    return _confirm_sector(ck, "L", "sup ||phi||/||z||", result)
+
+
+def _confirm_sector(ck: _Checker, name: str, what: str, result) -> Fraction | None:
+    claimed = ck.optional(name)
+    holds = result.upper is not None and claimed is not None and Fraction(result.upper) <= claimed
+    shown = None if claimed is None else float(claimed)
+    ck.require(
+        "sector_bound" if name == "L" else "sector_bound_w",
+        holds,
+        f"re-bounded: {what} <= {result.upper} <= claimed {name} = {shown}"
+        if holds
+        else f"cannot confirm the claimed sector bound {name} = {shown}: the recomputed sound "
+        f"bound is {result.upper} (sampled {result.lower})",
+    )
+    return claimed
+
+
+def _joint_sector(ck: _Checker, dyn: _Dynamics, phi, z, w, bounds, w_bound) -> _Dynamics:
+    """||phi|| <= L ||z|| + L_w ||w|| on D x {|w_i| <= w_bound} (mean value theorem)."""
+    import dataclasses
+
+    from romsynth.bounds import Box, sup_spectral_norm
+
+    if w_bound is None:
+        raise ValueError("the remainder depends on w but no disturbance_bound is declared")
+    wmax = float(w_bound)
+    box = Box(
+        tuple(z) + tuple(w),
+        tuple(-float(b) for b in bounds) + (-wmax,) * len(w),
+        tuple(float(b) for b in bounds) + (wmax,) * len(w),
+    )
+    Lz = sup_spectral_norm(phi.jacobian(z), box, time_limit=VERIFY_TIME)
+    Lw = sup_spectral_norm(phi.jacobian(w), box, time_limit=VERIFY_TIME)
+    return dataclasses.replace(
+        dyn,
+        sector=_confirm_sector(ck, "L", "sup ||d phi/dz||", Lz),
+        sector_w=_confirm_sector(ck, "L_w", "sup ||d phi/dw||", Lw),
+        w_bound=Fraction(wmax),
+    )
 
 
 def _exact_left_solve(rhs: sp.Matrix, basis: sp.Matrix) -> sp.Matrix:
@@ -380,10 +523,10 @@ def _cert_matrix(ck: _Checker, name: str) -> sp.Matrix:
     )
 
 
-def _check_matrices(ck: _Checker, model: SymbolicModel) -> _Dynamics:
+def _check_matrices(ck: _Checker, model: SymbolicModel, bound_sector: bool = True) -> _Dynamics:
     try:
         if ck.cert.route == "local":
-            dyn = _recompute_local(ck, model)
+            dyn = _recompute_local(ck, model, bound_sector)
         else:
             dyn = _recompute_dynamics(model)
     except ValueError as exc:  # sympy's NonlinearError and NonInvertibleMatrixError included
@@ -501,8 +644,12 @@ def _sector_matrix(ck: _Checker, dyn: _Dynamics, P: fmpq_mat, top: fmpq_mat, gam
     condition = ck.cert.condition("lyap2")
     tau = _parse_fraction((condition.exact if condition else {}).get("tau"), "tau")
     p = P.nrows()
-    top = top + _identity(p) * (_fq(tau) * _fq(dyn.sector) * _fq(dyn.sector))
+    joint = dyn.sector_w is not None
+    factor = 2 if joint else 1  # ||phi||^2 <= 2 L^2 ||z||^2 + 2 L_w^2 ||w||^2
+    top = top + _identity(p) * (_fq(tau) * _fq(dyn.sector) * _fq(dyn.sector) * factor)
     corner = _identity(p) * (-_fq(tau))
+    if joint:
+        gamma = gamma - 2 * tau * dyn.sector_w * dyn.sector_w
     if dyn.vanishes or dyn.E.shape[1] == 0:
         return _block(top, P, P, corner)
     E = _flint(dyn.E)
@@ -813,3 +960,10 @@ def _check_domain(ck: _Checker, dyn: _Dynamics, P: fmpq_mat) -> None:
         ok,
         f"max_i sqrt(beta (P^-1)_ii) / bound_i = {ratio:.6g} (coordinate {name}), exact",
     )
+    if dyn.w_bound is not None:
+        wbar = ck.constant("wbar")
+        ck.require(
+            "w_in_box",
+            wbar <= dyn.w_bound,
+            f"wbar = {float(wbar):.6g} <= w_bound = {float(dyn.w_bound):.6g} (the box of L, L_w)",
+        )

@@ -128,7 +128,11 @@ def test_two_link_arm_computed_torque_gives_the_rate_its_gain_implies() -> None:
 
 
 def test_quadrotor_says_why_the_exact_route_does_not_apply() -> None:
-    cert = certify(load_problem(PROBLEMS / "quadrotor.yaml"))
+    text = (PROBLEMS / "quadrotor.yaml").read_text()
+    text = text.replace("route: local", "route: lmi")
+    cut = text.index("  chart:")
+    text = text[:cut] + text[text.index("  mu: auto") :]
+    cert = certify(load_problem_text(text, "quadrotor_lmi.yaml"))
     assert cert.status == "not_certified"
     failing = cert.condition("linear_error_dynamics")
     assert not failing.holds and "nonlinear terms" in failing.detail

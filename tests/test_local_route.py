@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import pytest
 
 from romsynth.certify import CertifyOptions, certify
 from romsynth.spec import load_problem, load_problem_text
+from romsynth.synthesis.local import SectorBounds
 from romsynth.verify import verify
 
 from conftest import PROBLEMS
@@ -43,12 +45,16 @@ class _FakeBound:
 
 def test_a_too_small_sector_bound_is_rejected_by_verify_and_refuted(tmp_path, monkeypatch) -> None:
     # K = 1 and |e| <= 2: the true sector is b^2 = 4 and the loop diverges for |e| > 1
-    text = CUBIC.read_text().replace("parameters: {K: 2}", "parameters: {K: 1}").replace(
-        "bound: 0.5", "bound: 2"
+    text = (
+        CUBIC.read_text()
+        .replace("parameters: {K: 2}", "parameters: {K: 1}")
+        .replace("bound: 0.5", "bound: 2")
     )
     source = tmp_path / "cubic_wide.yaml"
     source.write_text(text)
-    monkeypatch.setattr("romsynth.synthesis.local.sector_bound", lambda dyn: _FakeBound(0.01))
+    monkeypatch.setattr(
+        "romsynth.synthesis.local.sector_bound", lambda dyn: SectorBounds(_FakeBound(0.01), None)
+    )
     options = CertifyOptions(validate=True, validation_starts=6, validation_horizon=4.0)
     cert = certify(load_problem(source), options)
     assert cert.constant("L").value == pytest.approx(0.01)
@@ -59,3 +65,53 @@ def test_a_too_small_sector_bound_is_rejected_by_verify_and_refuted(tmp_path, mo
     report = verify(forged, source)
     assert not report.ok
     assert "sector_bound" in [c.key for c in report.checks if not c.holds]
+
+
+QUADROTOR = PROBLEMS / "quadrotor.yaml"
+
+
+def test_quadrotor_local_error_dynamics_on_the_quaternion_chart() -> None:
+    from romsynth.model import derive_model
+    from romsynth.synthesis.local import local_error_dynamics
+
+    dyn = local_error_dynamics(derive_model(load_problem(QUADROTOR)))
+    assert dyn.names == ("ev1", "ev2", "ez", "evz", "ax", "ay", "az")
+    assert dyn.w_kind == "rdot_and_rff" and dyn.phi_depends_on_w
+    A = np.array(dyn.A, dtype=float)
+    # linearised cascade: tilt -> 2 g horizontal acceleration, kR/2 attitude rate
+    assert A[0, 5] == pytest.approx(2 * 9.81) and A[1, 4] == pytest.approx(-2 * 9.81)
+    # kv = 2, kR = 1: the horizontal modes are s^2 + s + 2 = 0 (Re = -1/2), yaw -2
+    eig = np.linalg.eigvals(A)
+    assert max(eig.real) == pytest.approx(-0.5, abs=1e-9)
+    assert sorted(np.round(eig.real, 9))[:3] == pytest.approx([-2.0, -2.0, -2.0])
+
+
+def test_a_chart_that_is_not_invariant_is_refused() -> None:
+    text = QUADROTOR.read_text().replace(
+        "chart: {qw: sqrt(1 - qx**2 - qy**2 - qz**2)}", "chart: {qw: 1 - qx**2 - qy**2 - qz**2}"
+    )
+    cert = certify(load_problem_text(text, "bad_chart.yaml"))
+    failing = cert.condition("linear_error_dynamics")
+    assert not failing.holds and "not invariant" in failing.detail
+
+
+def test_the_plain_quadrotor_fails_the_gain_precondition_with_its_numbers() -> None:
+    cert = certify(load_problem(QUADROTOR))
+    assert cert.status == "not_certified"
+    decay = cert.condition("decay_above_alpha")
+    assert not decay.holds and decay.value == pytest.approx(1.0, abs=1e-9)
+    assert "alpha = 1" in decay.detail
+
+
+def test_joint_sector_lmi_is_checked_exactly_with_its_sector_bounds() -> None:
+    from romsynth.synthesis.sector import JointSectorProgram, check_joint_sector_solution
+
+    A, E, C = -4 * np.eye(2), np.hstack([-np.eye(2), np.eye(2)]), np.eye(2)
+    program = JointSectorProgram(A, E, C, 0.12, 0.005)
+    answer, check = program.solve_checked(3.0)
+    assert check is not None and check.holds and check.sector_w == pytest.approx(0.005)
+    # without a remainder, z_i' = -4 z_i + e_i'w with ||e_i||^2 = 2 and P >= I give the
+    # bounded-real gamma = ||e_i||^2 / (2 * 4 - lambda) = 2/5; the sector terms add a little
+    assert 0.4 <= answer.gamma <= 0.45
+    # the same answer does not prove the LMI for a sector bound ten times larger
+    assert not check_joint_sector_solution(answer, A, E, C, 1.2, 0.005).holds

@@ -169,11 +169,31 @@ def test_rejects_a_consistent_but_different_pair(written, tmp_path) -> None:
     _rejects(*_tamper(written, tmp_path, "double_integrator", edit), "matrix_A")
 
 
-def test_a_not_certified_certificate_claims_nothing(tmp_path) -> None:
+def test_a_not_certified_quadrotor_is_confirmed_not_certified(tmp_path) -> None:
+    # the plain quadrotor: the slow cascade decays at most at -2 max Re eig(A) = 1 = alpha
     cert = certify(load_problem(PROBLEMS / "quadrotor.yaml"))
+    assert cert.status == "not_certified"
     path = tmp_path / "certificate.json"
     path.write_text(cert.to_json())
-    _rejects(path, PROBLEMS / "quadrotor.yaml", "claims_certified")
+    report = verify(path, PROBLEMS / "quadrotor.yaml")
+    assert report.negative and report.ok, [c for c in report.checks if not c.holds]
+    keys = {c.key for c in report.checks}
+    assert {"chart_invariant", "matrix_A", "decay_above_alpha"} <= keys
+
+
+def test_a_forged_negative_verdict_is_not_confirmed(tmp_path) -> None:
+    # the double integrator decays up to 2K = 8 > alpha: a claimed decay failure is false
+    cert = certify(load_problem(PROBLEMS / "double_integrator.yaml"))
+    data = json.loads(cert.to_json())
+    data["status"] = "not_certified"
+    for c in data["conditions"]:
+        if c["key"] == "lyap2":
+            c["key"], c["holds"] = "decay_above_alpha", False
+    path = tmp_path / "certificate.json"
+    path.write_text(json.dumps(data))
+    report = verify(path, PROBLEMS / "double_integrator.yaml")
+    assert report.negative and not report.ok
+    assert "decay_above_alpha" in [c.key for c in report.checks if not c.holds]
 
 
 def test_verify_imports_nothing_from_synthesis_and_no_solver() -> None:

@@ -625,7 +625,42 @@ class _Builder:
         mu = None
         if section.mu.strip() != "auto":
             mu = self.constant(section.mu, ("certificate", "mu"), positive=True)
-        return CertificateSpec(section.route, workspace, coordinates, mu, self.route_options())
+        w_bound = None
+        if section.disturbance_bound is not None:
+            w_bound = self.constant(
+                section.disturbance_bound, ("certificate", "disturbance_bound"), positive=True
+            )
+        return CertificateSpec(
+            section.route,
+            workspace,
+            coordinates,
+            mu,
+            self.route_options(),
+            self.build_chart(x),
+            w_bound,
+        )
+
+    def build_chart(self, x: tuple) -> tuple[tuple[sp.Symbol, sp.Expr], ...] | None:
+        """certificate.chart: states on a manifold, each a function of the remaining states."""
+        chart = self.spec.certificate.chart
+        if chart is None:
+            return None
+        by_name = {s.name: s for s in x}
+        keys = []
+        for name in chart:
+            if name not in by_name:
+                raise self.fail(
+                    ("certificate", "chart", name),
+                    f"expected a FOM state ({', '.join(by_name)}), got '{name}'",
+                )
+            keys.append(by_name[name])
+        rest = tuple(s for s in x if s not in keys)
+        entries = []
+        for key in keys:
+            path = ("certificate", "chart", key.name)
+            expr = self.scalar(chart[key.name], path, rest, "a function of the other FOM states")
+            entries.append((key, expr))
+        return tuple(entries)
 
     def route_options(self) -> tuple[tuple[str, object], ...]:
         section = self.spec.certificate

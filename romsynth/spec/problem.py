@@ -180,6 +180,8 @@ class CertificateSpec:
     error_coordinates: tuple[ErrorCoordinate, ...] | None
     mu: sp.Expr | None
     options: tuple[tuple[str, object], ...]
+    chart: tuple[tuple[sp.Symbol, sp.Expr], ...] | None = None
+    disturbance_bound: sp.Expr | None = None
 
     def option(self, key: str, default: object = None) -> object:
         return dict(self.options).get(key, default)

@@ -201,6 +201,16 @@ class CertificateSection(_Strict):
     route: Literal["lmi", "local", "sos", "given", "empirical"]
     workspace: dict[Name, Interval] = Field(description="the box Y for y: name -> [lower, upper]")
     error_coordinates: list[ErrorCoordinateEntry] | None = None
+    chart: dict[Name, Expr] | None = Field(
+        default=None,
+        description="local route: FOM states on an invariant manifold, each as a function of "
+        "the other states (e.g. qw: sqrt(1 - qx**2 - qy**2 - qz**2) for a unit quaternion)",
+    )
+    disturbance_bound: Expr | None = Field(
+        default=None,
+        description="local route: the box |w_i| <= bound over which a remainder that depends "
+        "on w is sector-bounded (checked against the certified bound on ||w||)",
+    )
     mu: Expr = Field(default="auto", description="mu > 0 in eq. B, or 'auto'")
     lmi: LmiOptions | None = None
     local: LmiOptions | None = None

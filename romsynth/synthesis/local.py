@@ -1,19 +1,31 @@
-"""The local LMI route: zdot = A z + E w + phi(z) with a sector bound (certification doc, sec. 3).
+"""The local LMI route: zdot = A z + E w + phi(z, w) with a sector bound (cert. doc, sec. 3).
 
 When the error dynamics are not exactly linear, write them in the error coordinates,
 
-    zdot = A z + E w + phi(z),   A = d zdot / dz at z = 0,   phi(0) = 0,
+    zdot = A z + E w + phi(z, w),   A = d zdot/dz,  E = d zdot/dw  at (0, 0),  phi(0, 0) = 0,
 
-and keep the remainder inside the LMI as a sector bound ||phi(z)|| <= L ||z|| on the
-declared domain D = {|z_i| <= bound_i} (S-procedure), rather than lumping it into iota.
-The bound uses phi(z) = M(z) z with M(z) = int_0^1 (d phi/dz)(s z) ds (exact: sympy
-integrates it when phi is polynomial, which gives the tight sector, e.g. L = b^2 for
-phi = z^3 on |z| <= b); otherwise M is bounded by sup ||d phi / dz|| over D (mean value
-theorem on the convex box). L is a sound interval bound, with the sampled value beside it.
+and keep the remainder inside the LMI as a sector bound on the declared domain
+D = {|z_i| <= bound_i} (S-procedure), rather than lumping it into iota:
+
+- phi depends on z alone: ||phi(z)|| <= L ||z||. The bound uses phi(z) = M(z) z with
+  M(z) = int_0^1 (d phi/dz)(s z) ds (exact: sympy integrates it when phi is polynomial,
+  which gives the tight sector, e.g. L = b^2 for phi = z^3 on |z| <= b); otherwise M is
+  bounded by sup ||d phi / dz|| over D (mean value theorem on the convex box).
+- phi depends on w too (a feed-forward that tilts the operating point, coefficients of rdot
+  that vary with z): on D x {|w_i| <= wmax} (``certificate.disturbance_bound``),
+  ||phi|| <= L ||z|| + L_w ||w|| with L = sup ||d phi/dz||, L_w = sup ||d phi/dw|| (mean
+  value theorem on the convex set D x W, phi(0, 0) = 0); the LMI uses
+  ||phi||^2 <= 2 L^2 ||z||^2 + 2 L_w^2 ||w||^2, and certify checks wbar <= wmax.
+
+L and L_w are sound interval bounds, with the sampled values beside them.
 
 Applies when z = T(x, r) is affine in x and, together with y = pi(x), determines x
-(x = Phi(y, z, r)), and when phi depends on z alone (the remainder must not depend on
-the position y, the command r or r_ff). Otherwise the route is refused with the reason.
+(x = Phi(y, z, r)). States on an invariant manifold (a unit quaternion) are declared in
+``certificate.chart`` as functions of the other states (qw = sqrt(1 - qx^2 - qy^2 - qz^2)):
+the manifold {x_k = c_k(x_rest)} must be invariant under the FOM for every input (checked
+symbolically), and the remaining states must then be determined affinely. The remainder
+must not depend on the position y or on r itself. Otherwise the route is refused with the
+reason.
 """
 
 from __future__ import annotations
@@ -25,14 +37,15 @@ import sympy as sp
 from romsynth.model import SymbolicModel
 from romsynth.synthesis.error_dynamics import RouteRefusal, _disturbance
 
-__all__ = ["LocalErrorDynamics", "local_error_dynamics", "sector_bound"]
+__all__ = ["LocalErrorDynamics", "local_error_dynamics", "sector_bound", "SectorBounds"]
 
 Matrix = sp.ImmutableMatrix
+_SIMPLIFY_OPS = 400
 
 
 @dataclass(frozen=True)
 class LocalErrorDynamics:
-    """zdot = A z + E w + phi(z) on the domain |z_i| <= bound_i."""
+    """zdot = A z + E w + phi(z, w) on the domain |z_i| <= bound_i (and |w_i| <= w_bound)."""
 
     names: tuple[str, ...]
     symbols: tuple[sp.Symbol, ...]
@@ -46,14 +59,21 @@ class LocalErrorDynamics:
     w_kind: str
     w_names: tuple[str, ...]
     default: bool = False
+    w_symbols: tuple[sp.Symbol, ...] = ()
+    w_bound: sp.Expr | None = None
+    chart: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
 
     @property
     def size(self) -> int:
         return len(self.names)
 
+    @property
+    def phi_depends_on_w(self) -> bool:
+        return bool(self.phi.free_symbols & set(self.w_symbols))
+
 
 def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
-    """Derive A, E, C, the remainder phi(z) and its factor M(z) (module docstring)."""
+    """Derive A, E, C, the remainder phi(z, w) and its factor M(z) (module docstring)."""
     p = model.problem
     declared = p.certificate.error_coordinates
     if not declared or any(c.bound is None for c in declared):
@@ -64,44 +84,55 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
     r_ff = list(p.interface.feedforward or ())
     z = [c.symbol for c in declared]
     T = sp.Matrix([c.expr for c in declared])
-    y = list(p.rom.states)
-    equations = [pi - yi for pi, yi in zip(p.rom.state_projection, y, strict=True)]
-    equations += [t - zi for t, zi in zip(T, z, strict=True)]
-    if len(equations) != len(x) or any(sp.hessian(e, x) != sp.zeros(len(x)) for e in equations):
+    if r_ff and T.free_symbols & set(r_ff):
         raise RouteRefusal(
-            "the local route needs pi and the error coordinates to be affine in x and to "
-            f"determine it (N = {len(x)} states, {len(equations)} equations)"
+            "the error coordinates depend on the feed-forward r_ff: rdot_ff would enter w, "
+            "which this version does not bound"
         )
-    solution = sp.solve(equations, x, dict=True)
-    if len(solution) != 1:
-        raise RouteRefusal("x -> (pi(x), T(x, r)) is not invertible")
-    inverse = solution[0]
+    chart = tuple(p.certificate.chart or ())
+    _check_chart_invariant(p, chart)
+    inverse = _inverse_map(p, T, z, chart)
     rdot = [sp.Symbol(f"{s.name}_dot", real=True) for s in r]
     zdot = T.jacobian(x) * sp.Matrix(model.closed_loop) + T.jacobian(r) * sp.Matrix(rdot)
-    G = sp.Matrix([sp.expand(sp.simplify(e.subs(inverse))) for e in zdot])
-    E_rdot = G.jacobian(rdot)
-    E_ff = G.jacobian(r_ff) if r_ff else sp.zeros(len(z), 0)
-    if (E_rdot.free_symbols | E_ff.free_symbols) - set():
-        raise RouteRefusal("rdot or r_ff enter the error dynamics with non-constant coefficients")
-    rest = sp.Matrix(G - E_rdot * sp.Matrix(rdot) - (E_ff * sp.Matrix(r_ff) if r_ff else 0 * G))
-    rest = rest.applyfunc(sp.expand)
-    outside = rest.free_symbols - set(z)
+    G = sp.Matrix([_tidy(e.subs(inverse)) for e in zdot])
+    w_all = rdot + r_ff
+    outside = G.free_symbols - set(z) - set(w_all)
     if outside:
         names = ", ".join(sorted(str(s) for s in outside))
         raise RouteRefusal(
-            f"the remainder of the error dynamics depends on {names}, not on z alone: this "
-            "local route needs it to depend on the error coordinates only"
+            f"the error dynamics depend on {names}, not on z and w alone: this local route "
+            "needs them to depend on the error coordinates and the disturbance only"
         )
-    at_zero = {s: 0 for s in z}
-    if any(sp.simplify(e.subs(at_zero)) != 0 for e in rest):
+    at_zero = {s: 0 for s in z + w_all}
+    if any(_tidy(e.subs(at_zero)) != 0 for e in G):
         raise RouteRefusal("z = 0 is not an equilibrium of the error dynamics (phi(0) != 0)")
-    A = Matrix(rest.jacobian(z).subs(at_zero))
-    phi = Matrix((rest - A * sp.Matrix(z)).applyfunc(sp.expand))
+    A = Matrix(G.jacobian(z).subs(at_zero).applyfunc(_tidy))
+    E_rdot = Matrix(G.jacobian(rdot).subs(at_zero).applyfunc(_tidy))
+    E_ff = Matrix(G.jacobian(r_ff).subs(at_zero).applyfunc(_tidy)) if r_ff else sp.zeros(len(z), 0)
+    linear = A * sp.Matrix(z) + E_rdot * sp.Matrix(rdot)
+    if r_ff:
+        linear += E_ff * sp.Matrix(r_ff)
+    phi = Matrix((G - linear).applyfunc(_tidy))
+    uses_w = bool(phi.free_symbols & set(w_all))
+    if uses_w:
+        E = Matrix(Matrix.hstack(E_rdot, E_ff)) if r_ff else E_rdot
+        w_kind = "rdot_and_rff" if r_ff else "rdot"
+        w_names = tuple(f"{s.name}_dot" for s in r) + tuple(f.name for f in r_ff)
+        w_symbols = tuple(w_all) if r_ff else tuple(rdot)
+        if p.certificate.disturbance_bound is None:
+            raise RouteRefusal(
+                "the remainder phi depends on w ("
+                + ", ".join(sorted(str(s) for s in phi.free_symbols & set(w_all)))
+                + "): declare certificate.disturbance_bound, the box |w_i| <= bound over "
+                "which it is sector-bounded"
+            )
+    else:
+        E, w_kind, w_names = _disturbance(E_rdot, E_ff, r, r_ff)
+        w_symbols = tuple(rdot) + (tuple(r_ff) if w_kind == "rdot_and_rff" else ())
     psi_minus_r = sp.Matrix(p.rom.control_projection - sp.Matrix(r)).subs(inverse)
     C = Matrix(psi_minus_r.jacobian(z))
-    if sp.simplify(psi_minus_r - C * sp.Matrix(z)) != sp.zeros(len(r), 1):
+    if (psi_minus_r - C * sp.Matrix(z)).applyfunc(_tidy) != sp.zeros(len(r), 1):
         raise RouteRefusal("psi(x) - r is not a linear function C z of the error coordinates")
-    E, w_kind, w_names = _disturbance(Matrix(E_rdot), Matrix(E_ff), r, r_ff)
     return LocalErrorDynamics(
         names=tuple(s.name for s in z),
         symbols=tuple(z),
@@ -111,10 +142,67 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
         E=E,
         C=C,
         phi=phi,
-        M=_factor(phi, z),
+        M=None if uses_w else _factor(phi, z),
         w_kind=w_kind,
         w_names=w_names,
+        w_symbols=w_symbols,
+        w_bound=p.certificate.disturbance_bound if uses_w else None,
+        chart=chart,
     )
+
+
+def _tidy(e: sp.Expr) -> sp.Expr:
+    """Expand polynomials; leave other expressions in their given form (sums of squares under
+    a root stay squares, which interval arithmetic encloses far better than the expansion),
+    simplifying only small ones (simplify is slow on large ones)."""
+    if e.is_polynomial(*e.free_symbols):
+        return sp.expand(e)
+    if sp.count_ops(e) <= _SIMPLIFY_OPS:
+        return sp.simplify(e)
+    return e
+
+
+def _check_chart_invariant(p, chart) -> None:
+    """d/dt (x_k - c_k(x_rest)) = 0 on the manifold, for every FOM input (open loop)."""
+    if not chart:
+        return
+    x = list(p.fom.states)
+    F = dict(zip(x, p.fom.dynamics, strict=True))
+    on_manifold = dict(chart)
+    for key, c in chart:
+        rate = F[key] - sum(sp.diff(c, s) * F[s] for s in x if s != key)
+        if sp.simplify(rate.subs(on_manifold)) != 0:
+            raise RouteRefusal(
+                f"the chart {key} = {sp.sstr(c)} is not invariant under the FOM: "
+                f"d/dt ({key} - {sp.sstr(c)}) = {sp.sstr(sp.simplify(rate.subs(on_manifold)))} "
+                "on the manifold"
+            )
+
+
+def _inverse_map(p, T, z, chart) -> dict:
+    """x = Phi(y, z, r): the charted states from the chart, the rest solved affinely."""
+    x = list(p.fom.states)
+    charted = dict(chart)
+    rest = [s for s in x if s not in charted]
+    y = list(p.rom.states)
+    equations = [pi - yi for pi, yi in zip(p.rom.state_projection, y, strict=True)]
+    equations += [t - zi for t, zi in zip(T, z, strict=True)]
+    equations = [sp.expand(e.subs(charted)) for e in equations]
+    if len(equations) != len(rest) or any(
+        sp.hessian(e, rest) != sp.zeros(len(rest)) for e in equations
+    ):
+        raise RouteRefusal(
+            "the local route needs pi and the error coordinates to be affine in the "
+            f"(uncharted) states and to determine them ({len(rest)} states, "
+            f"{len(equations)} equations)"
+        )
+    solution = sp.solve(equations, rest, dict=True)
+    if len(solution) != 1:
+        raise RouteRefusal("x -> (pi(x), T(x, r)) is not invertible")
+    inverse = dict(solution[0])
+    for key, c in chart:
+        inverse[key] = c.subs(inverse)
+    return inverse
 
 
 def _factor(phi: Matrix, z: list[sp.Symbol]) -> Matrix | None:
@@ -129,14 +217,46 @@ def _factor(phi: Matrix, z: list[sp.Symbol]) -> Matrix | None:
     return M
 
 
-def sector_bound(dyn: LocalErrorDynamics, time_limit: float = 30.0, max_boxes: int = 4000):
-    """A sound L >= sup over D of ||M(z)||_2 (or of ||d phi / dz||_2), via the bounder."""
-    from romsynth.bounds import Box, sup_spectral_norm
+@dataclass(frozen=True)
+class SectorBounds:
+    """Sound L (for z) and L_w (for w, None when phi does not depend on w) with the samples."""
+
+    z: object
+    w: object | None
+
+
+def _domain_box(dyn: LocalErrorDynamics):
+    from romsynth.bounds import Box
+
+    symbols = list(dyn.symbols)
+    lows = [-float(b) for b in dyn.bounds]
+    highs = [float(b) for b in dyn.bounds]
+    if dyn.phi_depends_on_w:
+        wmax = float(dyn.w_bound)
+        symbols += list(dyn.w_symbols)
+        lows += [-wmax] * len(dyn.w_symbols)
+        highs += [wmax] * len(dyn.w_symbols)
+    return Box(tuple(symbols), tuple(lows), tuple(highs))
+
+
+def sector_bound(dyn: LocalErrorDynamics, time_limit: float = 60.0, max_boxes: int = 4000):
+    """Sound L >= sup ||M(z)||_2 (or sup ||d phi/dz||_2) over D, and L_w when phi uses w.
+
+    Returns None when phi = 0, else :class:`SectorBounds` (``w`` None unless phi depends on
+    w, in which case both are suprema over D x {|w_i| <= w_bound}).
+    """
+    from romsynth.bounds import sup_spectral_norm
 
     if dyn.phi.is_zero_matrix:
         return None
-    box = Box(
-        dyn.symbols, tuple(-float(b) for b in dyn.bounds), tuple(float(b) for b in dyn.bounds)
+    box = _domain_box(dyn)
+    budget = {"time_limit": time_limit, "max_boxes": max_boxes}
+    if not dyn.phi_depends_on_w:
+        matrix = dyn.M if dyn.M is not None else Matrix(dyn.phi.jacobian(dyn.symbols))
+        return SectorBounds(sup_spectral_norm(matrix, box, quantity="L", **budget), None)
+    Jz = Matrix(dyn.phi.jacobian(dyn.symbols))
+    Jw = Matrix(dyn.phi.jacobian(dyn.w_symbols))
+    return SectorBounds(
+        sup_spectral_norm(Jz, box, quantity="L", **budget),
+        sup_spectral_norm(Jw, box, quantity="L_w", **budget),
     )
-    matrix = dyn.M if dyn.M is not None else Matrix(dyn.phi.jacobian(dyn.symbols))
-    return sup_spectral_norm(matrix, box, quantity="L", time_limit=time_limit, max_boxes=max_boxes)
