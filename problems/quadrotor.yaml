@@ -26,6 +26,17 @@
 # min h = -0.158 m^2 at t = 2.7 s), while alpha = 1 (min h = 0.661) and alpha = 0.5
 # (min h = 3.955) stay safe. With kR = 10/s no alpha up to 4 violated safety.
 #   romsynth simulate problems/quadrotor.yaml --alpha 2,1,0.5 --horizon 12
+# Local certificate (route local, below):
+#   romsynth certify problems/quadrotor.yaml && romsynth verify out/quadrotor/certificate.json problems/quadrotor.yaml
+# NOT CERTIFIED, with these numbers: the cascade's linearisation at hover has
+# max Re eig(A) = -1/2 (kv = 2, kR = 1: s^2 + s + 2), so -2 max Re eig(A) = 1 = alpha and
+# the gain condition lambda > alpha cannot hold (verify confirms it exactly). A faster
+# attitude loop does not rescue it: with kR = 10, vmax = 0.3 m/s, alpha = 0.5, the domain
+# |v - r| <= 0.3, |pz - z0|, |vz| <= 0.2, |q_vec| <= 0.03 and |w_i| <= 0.5, the sound sector
+# bound is L = 7.45 (sampled 7.36: the thrust-tilt coupling, 2 (a_des . b3) per unit of
+# q_vec, varies with the thrust), while the sector LMI passes only up to L = 0.39 at
+# lambda = 0.50 (19x too large). L shrinks about linearly with the domain, so a certificate
+# of this form needs a domain and commands about 30x smaller (mm/s): no variant is shipped.
 name: quadrotor
 description: Quadrotor (paper Example 1/2), geometric velocity tracker, cylinder obstacle.
 
