@@ -27,7 +27,7 @@
 # (min h = 3.955) stay safe. With kR = 10/s no alpha up to 4 violated safety.
 #   romsynth simulate problems/quadrotor.yaml --alpha 2,1,0.5 --horizon 12
 # Local certificate (route local, below):
-#   romsynth certify problems/quadrotor.yaml && romsynth verify out/quadrotor/certificate.json problems/quadrotor.yaml
+#   romsynth certify problems/quadrotor.yaml && romsynth verify reports/quadrotor/certificate.json problems/quadrotor.yaml
 # NOT CERTIFIED, with these numbers: the cascade's linearisation at hover has
 # max Re eig(A) = -1/2 (kv = 2, kR = 1: s^2 + s + 2), so -2 max Re eig(A) = 1 = alpha and
 # the gain condition lambda > alpha cannot hold (verify confirms it exactly). A faster
