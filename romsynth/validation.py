@@ -80,31 +80,26 @@ class Validation:
 
 
 class StartMap:
-    """x = Phi(y, z, r): the exact inverse of x -> (pi(x), T(x, r)) (affine in x)."""
+    """x = Phi(y, z, r): the exact inverse of x -> (pi(x), T(x, r)), on a declared chart."""
 
     def __init__(self, problem: Problem, expressions: tuple[sp.Expr, ...]) -> None:
+        from romsynth.charts import ChartError, inverse_map
+
         x = list(problem.fom.states)
         y = [sp.Symbol(f"_y{i}", real=True) for i in range(len(problem.rom.states))]
         z = [sp.Symbol(f"_z{i}", real=True) for i in range(len(expressions))]
-        equations = [p - yi for p, yi in zip(problem.rom.state_projection, y, strict=True)]
-        equations += [e - zi for e, zi in zip(expressions, z, strict=True)]
-        self.ok = len(equations) == len(x)
-        self.reason = (
-            None
-            if self.ok
-            else (
-                f"the FOM has {len(x)} states but pi and the error coordinates give "
-                f"{len(equations)}: starts in W cannot be sampled"
-            )
-        )
-        if not self.ok:
+        try:
+            solution = inverse_map(problem, expressions, y, z)
+        except ChartError as exc:
+            self.ok, self.reason = False, f"{exc}: starts in W cannot be sampled"
             return
-        solution = sp.solve(equations, x, dict=True)
-        if len(solution) != 1:
-            self.ok, self.reason = False, "x -> (pi(x), T(x, r)) is not invertible"
-            return
+        self.ok, self.reason = True, None
         r = list(problem.interface.reference)
-        self._f = sp.lambdify([y, z, r], [solution[0][s] for s in x], "numpy")
+        r_ff = list(problem.interface.feedforward or ())
+        if any(solution[s].free_symbols & set(r_ff) for s in x):
+            self.ok, self.reason = False, "the start map depends on r_ff: not sampled"
+            return
+        self._f = sp.lambdify([y, z, r], [solution[s] for s in x], "numpy")
 
     def __call__(self, y: np.ndarray, z: np.ndarray, r: np.ndarray) -> np.ndarray:
         return np.array(self._f(list(y), list(z), list(r)), dtype=float)

@@ -60,3 +60,30 @@ def test_remark_procedure_raises_alpha_until_the_quadrotor_is_unsafe() -> None:
     steps = remark_procedure(load_problem(PROBLEMS / "quadrotor.yaml"), steps=10, horizon=12.0)
     assert all(step.safe for step in steps[:-1]) and not steps[-1].safe
     assert 1.0 < steps[-2].alpha < steps[-1].alpha < 2.5
+
+
+def test_quadrotor_starts_are_sampled_on_the_unit_quaternion_manifold() -> None:
+    from romsynth.validation import StartMap
+
+    problem = load_problem(PROBLEMS / "quadrotor.yaml")
+    expressions = tuple(c.expr for c in problem.certificate.error_coordinates)
+    start_map = StartMap(problem, expressions)
+    assert start_map.ok, start_map.reason
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        y, r = rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)
+        z = rng.uniform(-1, 1, 7) * np.array([1, 1, 0.5, 0.5, 0.25, 0.25, 0.25])
+        x = start_map(y, z, r)
+        q = x[3:7]
+        assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12) and q[0] > 0
+        assert x[0:2] == pytest.approx(y) and x[7:9] == pytest.approx(z[:2] + r)
+        assert x[4:7] == pytest.approx(z[4:7])
+
+
+def test_quadrotor_empirical_route_runs_on_the_chart_and_says_why_it_fails() -> None:
+    text = (PROBLEMS / "quadrotor.yaml").read_text().replace("route: local", "route: empirical")
+    text = text.replace("  disturbance_bound: 6\n", "").replace("alpha: 1\n", "alpha: 0.5\n")
+    cert = certify(load_problem_text(text, "quad_emp.yaml"), CertifyOptions(validate=False))
+    assert cert.condition("lyap2").label == "empirical"
+    assert cert.status == "not_certified"  # c far above the obstacle scale
+    assert not cert.condition("region_closure").holds

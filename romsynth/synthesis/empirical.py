@@ -110,16 +110,16 @@ def _edge(decays: np.ndarray, iotas: np.ndarray, scale: float) -> float:
 
 def output_map(problem: Problem, expressions: tuple[sp.Expr, ...]) -> sp.ImmutableMatrix | None:
     """C with psi(x) - r = C z, through the inverse of x -> (pi(x), T(x, r)); None if not."""
-    x = list(problem.fom.states)
+    from romsynth.charts import ChartError, inverse_map
+
     y = [sp.Symbol(f"_y{i}", real=True) for i in range(len(problem.rom.states))]
     z = [sp.Symbol(f"_z{i}", real=True) for i in range(len(expressions))]
-    equations = [p - yi for p, yi in zip(problem.rom.state_projection, y, strict=True)]
-    equations += [e - zi for e, zi in zip(expressions, z, strict=True)]
-    solution = sp.solve(equations, x, dict=True)
-    if len(equations) != len(x) or len(solution) != 1:
+    try:
+        solution = inverse_map(problem, expressions, y, z)
+    except ChartError:
         return None
     r = sp.Matrix(problem.interface.reference)
-    out = sp.Matrix(problem.rom.control_projection - r).subs(solution[0])
+    out = sp.Matrix(problem.rom.control_projection - r).subs(solution)
     C = out.jacobian(z)
     if sp.simplify(out - C * sp.Matrix(z)) != sp.zeros(len(r), 1) or C.free_symbols:
         return None

@@ -181,28 +181,12 @@ def _check_chart_invariant(p, chart) -> None:
 
 def _inverse_map(p, T, z, chart) -> dict:
     """x = Phi(y, z, r): the charted states from the chart, the rest solved affinely."""
-    x = list(p.fom.states)
-    charted = dict(chart)
-    rest = [s for s in x if s not in charted]
-    y = list(p.rom.states)
-    equations = [pi - yi for pi, yi in zip(p.rom.state_projection, y, strict=True)]
-    equations += [t - zi for t, zi in zip(T, z, strict=True)]
-    equations = [sp.expand(e.subs(charted)) for e in equations]
-    if len(equations) != len(rest) or any(
-        sp.hessian(e, rest) != sp.zeros(len(rest)) for e in equations
-    ):
-        raise RouteRefusal(
-            "the local route needs pi and the error coordinates to be affine in the "
-            f"(uncharted) states and to determine them ({len(rest)} states, "
-            f"{len(equations)} equations)"
-        )
-    solution = sp.solve(equations, rest, dict=True)
-    if len(solution) != 1:
-        raise RouteRefusal("x -> (pi(x), T(x, r)) is not invertible")
-    inverse = dict(solution[0])
-    for key, c in chart:
-        inverse[key] = c.subs(inverse)
-    return inverse
+    from romsynth.charts import ChartError, inverse_map
+
+    try:
+        return inverse_map(p, list(T), list(p.rom.states), z)
+    except ChartError as exc:
+        raise RouteRefusal(f"the local route needs {exc}") from None
 
 
 def _factor(phi: Matrix, z: list[sp.Symbol]) -> Matrix | None:
