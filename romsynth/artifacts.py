@@ -41,7 +41,9 @@ def write_nominal(
     expressions = tuple(c.expr for c in coordinates)
     P = np.array(certificate.matrices["P"]["rows"], dtype=float)
     v = {n: q.value for n, q in values.items()}
-    monitor = certificate_monitor(problem, expressions, P, v["beta"], v["mu"], v["c"])
+    monitor = certificate_monitor(
+        problem, expressions, P, v["beta"], v["mu"], v["c"], certificate.V_polynomial()
+    )
     loop = build_closed_loop(problem, problem_filter(problem))
     x0 = np.array([float(s) for s in problem.start.point])
     traj = simulate(loop, x0, horizon, monitor=monitor)

@@ -167,6 +167,18 @@ class Certificate:
     def condition(self, key: str) -> Condition | None:
         return next((c for c in self.conditions if c.key == key), None)
 
+    def V_polynomial(self):
+        """The SOS route's V(z) as (exponents k x p, float coefficients k), else None."""
+        import numpy as np
+
+        record = self.matrices.get("V")
+        if not record:
+            return None
+        return (
+            np.array(record["monomials"], dtype=int).reshape(len(record["rows"]), -1),
+            np.array(record["rows"], dtype=float),
+        )
+
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=2, allow_nan=False) + "\n"
 

@@ -142,6 +142,7 @@ def _validated(run: _Run, certificate: Certificate) -> Certificate:
         certificate.constant("beta").value,
         certificate.constant("mu").value,
         certificate.constant("c").value,
+        certificate.V_polynomial(),
     )
     extra = (np.array([float(v) for v in p.start.point]),) if p.start.point else ()
     run.stage(
@@ -264,7 +265,7 @@ def _pipeline(run: _Run) -> None:
 
 def _check_route(run: _Run) -> None:
     route = run.problem.certificate.route
-    applies = route in ("lmi", "local", "empirical")
+    applies = route in ("lmi", "local", "sos", "empirical")
     run.add(
         Condition(
             "route",
@@ -274,7 +275,7 @@ def _check_route(run: _Run) -> None:
             "symbolic",
             detail=""
             if applies
-            else f"route '{route}' is not implemented yet; use route: lmi or local",
+            else f"route '{route}' is not implemented yet; use route: lmi, local, sos or empirical",
         )
     )
     if not applies:
@@ -328,15 +329,17 @@ def _error_dynamics(run: _Run):
     from romsynth.synthesis.error_dynamics import RouteRefusal, error_dynamics
     from romsynth.synthesis.local import local_error_dynamics
 
-    local = run.problem.certificate.route == "local"
+    route = run.problem.certificate.route
+    local = route in ("local", "sos")
     derive = local_error_dynamics if local else error_dynamics
-    title = (
-        "the error dynamics are zdot = A z + E w + phi(z), phi(0) = 0"
-        if local
-        else "the error dynamics are exactly zdot = A z + E w"
-    )
+    title = {
+        "local": "the error dynamics are zdot = A z + E w + phi(z), phi(0) = 0",
+        "sos": "the error dynamics are polynomial: zdot = A z + phi(z) + E w, phi(0) = 0",
+    }.get(route, "the error dynamics are exactly zdot = A z + E w")
     try:
         dynamics = derive(run.model)
+        if route == "sos":
+            _require_polynomial(dynamics)
     except RouteRefusal as exc:
         run.add(
             Condition(
@@ -363,6 +366,8 @@ def _error_dynamics(run: _Run):
             detail=detail,
         )
     )
+    if local:
+        run.dynamics_local = dynamics
     run.coordinates = tuple(
         {"name": n, "expr": sp.sstr(e), "bound": None if b is None else sp.sstr(b)}
         for n, e, b in zip(dynamics.names, dynamics.expressions, dynamics.bounds, strict=True)
@@ -371,6 +376,22 @@ def _error_dynamics(run: _Run):
     for name in ("A", "E", "C"):
         run.matrices[name] = _matrix_record(getattr(dynamics, name))
     return dynamics
+
+
+def _require_polynomial(dynamics) -> None:
+    """The SOS route needs phi polynomial in z with rational coefficients, free of w."""
+    from romsynth.synthesis.error_dynamics import RouteRefusal
+
+    if dynamics.phi_depends_on_w:
+        raise RouteRefusal("the SOS route needs a remainder phi(z) that does not depend on w")
+    z = dynamics.symbols
+    bad = [sp.sstr(e) for e in dynamics.phi if not e.is_polynomial(*z)]
+    if bad:
+        raise RouteRefusal(
+            "the SOS route needs a polynomial closed loop: phi is not polynomial in z ("
+            + "; ".join(b if len(b) <= 120 else b[:120] + "..." for b in bad[:2])
+            + "); use route: local"
+        )
 
 
 def _sector(run: _Run, dynamics) -> None:
@@ -507,6 +528,8 @@ def _sweep(run: _Run, dynamics, top: float):
         program = SectorProgram(dynamics.A, E, dynamics.C, float(run.sector), solver)
     else:
         program = BoundedRealProgram(dynamics.A, E, dynamics.C, solver)
+    if p.certificate.route == "sos":
+        program = _sos_program(run, dynamics, E)
     alpha = float(p.safety.alpha)
     grid = decay_grid(alpha, top, int(p.certificate.option("lambda_samples", 40)))
     run.stage(f"LMI sweep: {len(grid)} decay rates in ({alpha:.4g}, {top:.6g})")
@@ -546,6 +569,19 @@ def _sweep(run: _Run, dynamics, top: float):
         )
         raise _Stop
     return answers
+
+
+def _sos_program(run: _Run, dynamics, E):
+    """The SOS simulation-function program for zdot = A z + phi(z) + E w on the domain."""
+    from romsynth.synthesis.sos import SosSimulationProgram
+
+    z = sp.Matrix(dynamics.symbols)
+    f = [sp.expand(e) for e in dynamics.A * z + dynamics.phi]
+    degree = int(run.problem.certificate.option("degree", 2))
+    bounds = [None if b is None else sp.Rational(b) for b in dynamics.bounds]
+    solver = str(run.problem.certificate.option("solver", "auto"))
+    run.stage(f"SOS program: V of degree {degree} in {len(z)} coordinates")
+    return SosSimulationProgram(f, E, dynamics.C, dynamics.symbols, degree, bounds, solver)
 
 
 def _sector_tolerance(run: _Run, dynamics, E, solver: str, lam: float, steps: int = 12) -> str:
@@ -1029,6 +1065,9 @@ def _start_V_expr(run: _Run, rom_filter, dynamics, check) -> sp.Expr:
     x0 = dict(zip(p.fom.states, p.start.point, strict=True))
     r_sub = dict(zip(p.interface.reference, rom_filter.kappa, strict=True))
     z0 = sp.ImmutableMatrix([e.subs(x0).subs(r_sub) for e in dynamics.expressions])
+    V = getattr(check, "V", None)
+    if V is not None:  # the SOS route's polynomial V(z)
+        return V.subs(dict(zip(dynamics.symbols, z0, strict=True)), simultaneous=True)
     P = sp.ImmutableMatrix(
         [[sp.Rational(v.numerator, v.denominator) for v in row] for row in check.P]
     )
@@ -1066,7 +1105,10 @@ def _record(run: _Run, rom_filter, dynamics, final, closed: bool, cap: float) ->
             )
         )
         return
-    _record_lmi(run, outcome)
+    if getattr(outcome.check, "V", None) is not None:
+        _record_sos(run, dynamics, outcome)
+    else:
+        _record_lmi(run, outcome)
     _record_theorem(run, rom_filter, dynamics, bounds, outcome, cbar, closed, cap)
 
 
@@ -1105,6 +1147,81 @@ def _bound_condition(q: Quantity) -> Condition:
             if ok and q.label == "interval" and q.lower is not None and q.ratio is not None
             else (f"{q.value:.6g}" if ok else "not bounded")
         ),
+    )
+
+
+def _gram_record(proof) -> dict[str, object]:
+    return {
+        "basis": [list(m) for m in proof.basis],
+        "exact": [[exact.fraction_text(Fraction(v)) for v in row] for row in proof.gram or []],
+        "method": proof.method,
+        "margin": exact.fraction_text(Fraction(proof.margin)),
+    }
+
+
+def _record_sos(run: _Run, dynamics, outcome: _Outcome) -> None:
+    """lyap1 and lyap2 of the SOS route, each with its exact Gram certificate."""
+    from romsynth.sos.polynomials import RationalPolynomial
+
+    check, answer = outcome.check, outcome.answer
+    run.matrices["P"] = {
+        "rows": [[float(v) for v in row] for row in check.P],
+        "exact": [[exact.fraction_text(v) for v in row] for row in check.P],
+    }
+    V = RationalPolynomial.from_sympy(check.V, dynamics.symbols)
+    terms = sorted(V.terms)
+    run.matrices["V"] = {
+        "monomials": [list(m) for m, _ in terms],
+        "exact": [exact.fraction_text(c) for _, c in terms],
+        "rows": [float(c) for _, c in terms],
+    }
+    run.matrices["sos"] = {
+        "lyap1": _gram_record(check.lyap1),
+        "lyap2": _gram_record(check.lyap2),
+        "multipliers": {
+            str(k): _gram_record(m) for k, m in zip(check.bounded, check.multipliers, strict=True)
+        },
+    }
+    degree = max(sum(m) for m, _ in terms)
+    how = f"answered by {answer.solver} ({answer.status}); " + "; ".join(answer.attempts)
+    methods = ", ".join(
+        f"{name}: {g.method}" for name, g in [("lyap1", check.lyap1), ("lyap2", check.lyap2)]
+    )
+    run.add(
+        Condition(
+            "lyap2",
+            f"-dV/dz (f(z) + E w) - lambda V + gamma ||w||^2 - sum_i s_i (b_i^2 - z_i^2) is SOS "
+            f"in (z, w), every s_i SOS (V of degree {degree})",
+            "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2 on D",
+            check.lyap2.holds and all(m.holds for m in check.multipliers),
+            "sdp+check",
+            value=float(check.decay),
+            margin=float(check.lyap2.margin),
+            detail=f"{how}; exact Gram checks ({methods}), lambda_min >= "
+            f"{float(check.lyap2.margin):.3g}",
+            exact={
+                "lambda": exact.fraction_text(check.decay),
+                "gamma": exact.fraction_text(check.gamma),
+                "margin": exact.fraction_text(Fraction(check.lyap2.margin)),
+            },
+        )
+    )
+    run.add(
+        Condition(
+            "lyap1",
+            "V - z'P z is SOS and P - rho C'C >= 0 (V >= rho ||psi - kappa||^2)",
+            "eq. (lyap1)",
+            check.lyap1.holds and check.lyap1_matrix.holds,
+            "sdp+check",
+            value=float(check.rho),
+            margin=float(check.lyap1_matrix.margin),
+            detail=f"exact Gram check of V - z'Pz ({check.lyap1.method}); "
+            f"P - rho C'C >= {float(check.lyap1_matrix.margin):.3g} I",
+            exact={
+                "rho": exact.fraction_text(check.rho),
+                "margin": exact.fraction_text(check.lyap1_matrix.margin),
+            },
+        )
     )
 
 

@@ -39,13 +39,27 @@ BlackBox = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class Monitor:
-    """V(x) = T(x, r)' P T(x, r) and B = h - V/mu of a certificate, for the events."""
+    """V(x) = T(x, r)' P T(x, r) (or a polynomial V(z), SOS route) and B = h - V/mu."""
 
     P: np.ndarray
     T: ca.Function  # (x, r) -> z
     beta: float
     mu: float
     c: float
+    V_poly: tuple[np.ndarray, np.ndarray] | None = None  # (exponents k x p, coefficients k)
+
+    def values(self, Z: np.ndarray) -> np.ndarray:
+        """V at the rows of Z (samples x p)."""
+        if self.V_poly is None:
+            return np.einsum("ij,jk,ik->i", Z, self.P, Z)
+        return polynomial_values(self.V_poly, Z)
+
+
+def polynomial_values(poly: tuple[np.ndarray, np.ndarray], Z: np.ndarray) -> np.ndarray:
+    """sum_k c_k prod_i z_i^(e_ki) at the rows of Z."""
+    exponents, coefficients = poly
+    Z = np.atleast_2d(np.asarray(Z, float))
+    return np.prod(Z[:, None, :] ** exponents[None, :, :], axis=2) @ coefficients
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,14 +151,16 @@ def certificate_monitor(
     beta: float,
     mu: float,
     c: float,
+    V_poly: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Monitor:
-    """The monitor of a certificate: z = T(x, r) with the certificate's P, beta, mu, c."""
+    """The monitor of a certificate: z = T(x, r) with the certificate's V (P, or the SOS
+    route's polynomial), beta, mu, c."""
     x = ca.SX.sym("x", len(problem.fom.states))
     r = ca.SX.sym("r", len(problem.interface.reference))
     sub = {s: x[i] for i, s in enumerate(problem.fom.states)}
     sub.update({s: r[i] for i, s in enumerate(problem.interface.reference)})
     z = _matrix_to_casadi(sp.Matrix(expressions), sub, {})
-    return Monitor(np.asarray(P, float), ca.Function("T", [x, r], [z]), beta, mu, c)
+    return Monitor(np.asarray(P, float), ca.Function("T", [x, r], [z]), beta, mu, c, V_poly)
 
 
 def _in_workspace(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -226,12 +242,12 @@ def simulate(
 def _V_at(loop: ClosedLoop, monitor: Monitor, state: np.ndarray) -> float:
     r = np.asarray(loop.signals(state)[3]).ravel()
     z = np.asarray(monitor.T(state, r)).ravel()
-    return float(z @ monitor.P @ z)
+    return float(monitor.values(z[None, :])[0])
 
 
 def _certificate_signals(monitor, X, h, refs) -> tuple[np.ndarray, np.ndarray]:
     Z = np.asarray(monitor.T.map(len(X))(X.T, refs.T)).T  # (samples, p)
-    V = np.einsum("ij,jk,ik->i", Z, monitor.P, Z)
+    V = monitor.values(Z)
     return V, h - V / monitor.mu
 
 

@@ -40,6 +40,25 @@ class Claim:
     beta: float
     mu: float
     c: float
+    V_poly: tuple[np.ndarray, np.ndarray] | None = None  # SOS route: V(z), with V >= z'Pz
+
+    def on_level(self, direction: np.ndarray, level: float) -> np.ndarray:
+        """The point z = s d, s > 0, where V first reaches ``level`` along the ray through
+        ``direction`` (V = z'Pz: closed form; polynomial V >= z'Pz: bisection)."""
+        d = np.asarray(direction, float)
+        top = np.sqrt(level / float(d @ self.P @ d))  # V >= z'Pz >= level there
+        if self.V_poly is None:
+            return top * d
+        from romsynth.simulation import polynomial_values
+
+        low, high = 0.0, top
+        for _ in range(60):
+            mid = (low + high) / 2
+            if polynomial_values(self.V_poly, (mid * d)[None, :])[0] < level:
+                low = mid
+            else:
+                high = mid
+        return low * d
 
 
 @dataclass(frozen=True)
@@ -108,7 +127,9 @@ class StartMap:
 def _monitor(problem: Problem, claim: Claim) -> Monitor:
     from romsynth.simulation import certificate_monitor
 
-    return certificate_monitor(problem, claim.expressions, claim.P, claim.beta, claim.mu, claim.c)
+    return certificate_monitor(
+        problem, claim.expressions, claim.P, claim.beta, claim.mu, claim.c, claim.V_poly
+    )
 
 
 def _margins(traj: Trajectory, claim: Claim) -> dict[str, tuple[float, float]]:
@@ -160,7 +181,7 @@ def _sample_starts(problem, rom_filter, claim, start_map, count, rng) -> list[np
         u = rng.normal(size=claim.P.shape[0])
         u /= np.linalg.norm(u)
         radius = 1.0 if len(starts) % 2 == 0 else rng.random() ** (1 / len(u))
-        z = np.sqrt(level) * radius * (chol @ u) * (1 - 1e-9)
+        z = claim.on_level(chol @ u, level * radius**2) * (1 - 1e-9)
         r = np.asarray(rom_filter.function(y)).ravel()
         starts.append(start_map(y, z, r))
     return starts
@@ -256,7 +277,7 @@ def _falsify(problem, rom_filter, claim, start_map, loop, monitor, scored, horiz
         if level <= 0:
             return None
         r = np.asarray(rom_filter.function(y)).ravel()
-        return start_map(y, np.sqrt(level) * (1 - 1e-9) * (chol @ (u / norm)), r)
+        return start_map(y, claim.on_level(chol @ (u / norm), level) * (1 - 1e-9), r)
 
     def objective(theta: np.ndarray) -> float:
         if count[0] >= budget or found:

@@ -167,7 +167,7 @@ def _run(ck: _Checker) -> None:
             else f"!= certificate {cert.problem_sha256[:16]}..."
         ),
     )
-    if cert.status == "not_certified" and cert.route in ("lmi", "local"):
+    if cert.status == "not_certified" and cert.route in ("lmi", "local", "sos"):
         _run_negative(ck)
         return
     ck.require(
@@ -178,14 +178,14 @@ def _run(ck: _Checker) -> None:
     )
     ck.require(
         "route",
-        cert.route in ("lmi", "local"),
-        f"route '{cert.route}' (this checker handles lmi and local)",
+        cert.route in ("lmi", "local", "sos"),
+        f"route '{cert.route}' (this checker handles lmi, local and sos)",
     )
     problem = _with_interface(ck, load_problem_bytes(ck.raw, ck.problem_path))
     model = derive_model(problem)
     _finite_constants(ck)
-    dyn = _check_matrices(ck, model)
-    P = _check_lmis(ck, model, dyn)
+    dyn = _check_matrices(ck, model, bound_sector=cert.route != "sos")
+    P = _check_sos(ck, dyn) if cert.route == "sos" else _check_lmis(ck, model, dyn)
     bounds = _check_bounds(ck, model, dyn)
     _check_theorem(ck, model, dyn, bounds)
     _check_start(ck, model, dyn, P)
@@ -309,6 +309,8 @@ class _Dynamics:
     sector: Fraction | None = None  # the confirmed sector bound L (local route)
     sector_w: Fraction | None = None  # the confirmed L_w when the remainder depends on w
     w_bound: Fraction | None = None  # the box |w_i| <= w_bound of L and L_w
+    phi: sp.Matrix | None = None  # the remainder (local and SOS routes)
+    symbols: tuple[sp.Symbol, ...] = ()  # the error coordinates z
 
 
 def _coordinates(model: SymbolicModel) -> tuple[tuple[str, ...], sp.Matrix, tuple]:
@@ -418,6 +420,7 @@ def _recompute_local(ck: _Checker, model: SymbolicModel, bound_sector: bool = Tr
         kind == "jkd" and model.discrepancy.verdict.exact,
     )
     phi = phi.applyfunc(lambda e: sp.expand(e) if e.is_polynomial(*z, *w) else e)
+    dyn = dataclasses.replace(dyn, phi=sp.Matrix(phi), symbols=tuple(z))
     if not bound_sector or phi.applyfunc(sp.simplify).is_zero_matrix:
         return dataclasses.replace(dyn, sector=Fraction(0))
     if on_w:
@@ -525,7 +528,7 @@ def _cert_matrix(ck: _Checker, name: str) -> sp.Matrix:
 
 def _check_matrices(ck: _Checker, model: SymbolicModel, bound_sector: bool = True) -> _Dynamics:
     try:
-        if ck.cert.route == "local":
+        if ck.cert.route in ("local", "sos"):
             dyn = _recompute_local(ck, model, bound_sector)
         else:
             dyn = _recompute_dynamics(model)
@@ -635,6 +638,135 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         f"P - rho C'C >= {float(m1):.3g} I with rho = {float(rho):.6g} (exact minors"
         + ("" if ok else f"; leading minor {index} is not positive")
         + ")",
+    )
+    return P
+
+
+def _cert_polynomial(ck: _Checker, variables) -> sp.Poly:
+    """V(z) from the certificate's monomials and exact coefficients (no text parsing)."""
+    record = ck.cert.matrices.get("V") or {}
+    monomials, coefficients = record.get("monomials"), record.get("exact")
+    ok = (
+        isinstance(monomials, list)
+        and isinstance(coefficients, list)
+        and len(monomials) == len(coefficients)
+        and all(
+            isinstance(m, list)
+            and len(m) == len(variables)
+            and all(isinstance(e, int) and 0 <= e <= 64 for e in m)
+            for m in monomials
+        )
+    )
+    ck.require("V_polynomial", ok, "V(z) is recorded as exact monomials and coefficients")
+    terms = {
+        tuple(m): _rational(_parse_fraction(c, "V"))
+        for m, c in zip(monomials, coefficients, strict=True)
+    }
+    return sp.Poly.from_dict(terms, *variables, domain=sp.QQ)
+
+
+def _rational(f: Fraction) -> sp.Rational:
+    return sp.Rational(f.numerator, f.denominator)
+
+
+def _gram_poly(ck: _Checker, record: dict, variables, name: str) -> tuple[sp.Poly, fmpq_mat]:
+    """m'Gm for a recorded Gram certificate, and G (exact), after shape checks."""
+    basis, rows = record.get("basis"), record.get("exact")
+    n = len(variables)
+    ok = (
+        isinstance(basis, list)
+        and isinstance(rows, list)
+        and len(rows) == len(basis)
+        and all(isinstance(m, list) and len(m) == n for m in basis)
+        and all(isinstance(e, int) and 0 <= e <= 64 for m in basis for e in m)
+        and all(isinstance(row, list) and len(row) == len(basis) for row in rows)
+    )
+    ck.require(f"gram_{name}", ok, f"the Gram certificate of {name} is well formed")
+    G = [[_parse_fraction(v, f"{name} Gram") for v in row] for row in rows]
+    symmetric = all(G[i][j] == G[j][i] for i in range(len(G)) for j in range(len(G)))
+    ck.require(f"gram_{name}", symmetric, f"the Gram matrix of {name} is symmetric")
+    m = [sp.Mul(*[v**e for v, e in zip(variables, mono, strict=True)]) for mono in basis]
+    expr = sum(
+        (_rational(G[i][j]) * m[i] * m[j] for i in range(len(m)) for j in range(len(m))),
+        sp.Integer(0),
+    )
+    return sp.Poly(expr, *variables, domain=sp.QQ), _flint(sp.Matrix(G).applyfunc(_rational_any))
+
+
+def _rational_any(v) -> sp.Rational:
+    return v if isinstance(v, sp.Rational) else _rational(Fraction(v))
+
+
+def _psd_exact(G: fmpq_mat) -> bool:
+    """Exact PSD test by symmetric elimination: a zero pivot needs a zero row (LDL')."""
+    n = G.nrows()
+    M = [[G[i, j] for j in range(n)] for i in range(n)]
+    active = list(range(n))
+    while active:
+        k = max(active, key=lambda i: M[i][i])  # the largest diagonal entry as pivot
+        pivot = M[k][k]
+        if pivot < 0:
+            return False
+        if pivot == 0:
+            return all(M[i][j] == 0 for i in active for j in active)
+        active.remove(k)
+        for i in active:
+            factor = M[i][k] / pivot
+            for j in active:
+                M[i][j] -= factor * M[k][j]
+    return True
+
+
+def _check_sos(ck: _Checker, dyn: _Dynamics) -> fmpq_mat:
+    """SOS route: both polynomial identities with their Gram certificates, exactly."""
+    z = list(dyn.symbols)
+    n = len(z)
+    P_sym = _cert_matrix(ck, "P")
+    ck.require("P_symmetric", P_sym == P_sym.T and P_sym.shape[0] == n, "P_low is symmetric")
+    V = _cert_polynomial(ck, z)
+    sos = ck.cert.matrices.get("sos") or {}
+    lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
+    zPz = sp.Poly((sp.Matrix(z).T * P_sym * sp.Matrix(z))[0, 0], *z, domain=sp.QQ)
+    g1, G1 = _gram_poly(ck, sos.get("lyap1") or {}, z, "lyap1")
+    ok1 = (V - zPz - g1).is_zero and _psd_exact(G1)
+    C = _flint(dyn.C)
+    m1 = ck.margin("lyap1")
+    P = _flint(P_sym)
+    ok_m, _ = _positive_definite(P - C.transpose() * C * _fq(rho) - _identity(n) * _fq(m1))
+    ck.require(
+        "lyap1",
+        ok1 and ok_m,
+        "V - z'Pz = m'Gm with G PSD and P - rho C'C >= margin I (exact)"
+        if ok1 and ok_m
+        else "lyap1 does not hold exactly for the recorded V, P and Gram matrix",
+    )
+    q = 0 if dyn.vanishes else dyn.E.shape[1]
+    w = [sp.Symbol(f"_w{j}", real=True) for j in range(q)]
+    zw = z + w
+    f = dyn.A * sp.Matrix(z) + dyn.phi
+    flow = f + (dyn.E * sp.Matrix(w) if q else sp.zeros(n, 1))
+    Ve = V.as_expr()
+    p2 = -sum((sp.diff(Ve, z[k]) * flow[k] for k in range(n)), sp.Integer(0))
+    p2 += -_rational(lam) * Ve + _rational(gamma) * sum((wj**2 for wj in w), sp.Integer(0))
+    ok_s = True
+    for key, record in (sos.get("multipliers") or {}).items():
+        k = int(key)
+        bound = dyn.bounds[k] if 0 <= k < n else None
+        if bound is None:
+            ck.require("multipliers", False, f"a multiplier for the unbounded coordinate {k}")
+        s_k, G_k = _gram_poly(ck, record, zw, f"s_{k}")
+        ok_s = ok_s and _psd_exact(G_k)
+        p2 -= s_k.as_expr() * (sp.Rational(bound) ** 2 - z[k] ** 2)
+    g2, G2 = _gram_poly(ck, sos.get("lyap2") or {}, zw, "lyap2")
+    ok2 = ok_s and (sp.Poly(sp.expand(p2), *zw, domain=sp.QQ) - g2).is_zero and _psd_exact(G2)
+    ck.require(
+        "lyap2",
+        ok2,
+        f"-grad V . (f + E w) - lambda V + gamma ||w||^2 - sum s_i (b_i^2 - z_i^2) = m'Gm, G "
+        f"and every s_i's Gram PSD (exact; lambda = {float(lam):.6g}, gamma = "
+        f"{float(gamma):.6g})"
+        if ok2
+        else "lyap2 does not hold exactly for the recorded V, gamma, multipliers and Gram",
     )
     return P
 
@@ -924,6 +1056,13 @@ def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat
     box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
     v_up = sup(V0, box, time_limit=4.0).rigorous
     h_low = inf(rom_filter.h, box, time_limit=4.0).rigorous
+    if ck.cert.route == "sos":
+        V0 = (
+            _cert_polynomial(ck, dyn.symbols)
+            .as_expr()
+            .subs(dict(zip(dyn.symbols, z0, strict=True)), simultaneous=True)
+        )
+        v_up = sup(V0, box, time_limit=4.0).rigorous
     if v_up is None or h_low is None:
         ck.require("start_in_W", False, "V(x0) or h(pi(x0)) could not be enclosed")
     beta, mu, c = ck.constant("beta"), ck.constant("mu"), ck.constant("c")

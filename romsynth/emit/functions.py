@@ -106,6 +106,7 @@ class CertificateData:
     coordinates: tuple[tuple[str, sp.Expr], ...]
     mu: Fraction | None
     constants: dict[str, float]
+    V_terms: tuple[tuple[tuple[int, ...], Fraction], ...] | None = None  # SOS route: V(z)
 
     @property
     def has_V(self) -> bool:
@@ -168,7 +169,23 @@ def certificate_data(problem: Problem, cert: Certificate) -> CertificateData:
     constants = {c.name: c.value for c in cert.constants if c.value is not None}
     digest = hashlib.sha256(cert.to_json().encode()).hexdigest()
     return CertificateData(
-        digest, cert.problem_sha256, cert.status, P, tuple(coords), mu, constants
+        digest, cert.problem_sha256, cert.status, P, tuple(coords), mu, constants,
+        _V_terms(cert, len(coords)),
+    )  # fmt: skip
+
+
+def _V_terms(cert: Certificate, p: int):
+    """The SOS route's polynomial V: (exponents, exact coefficient) per term, or None."""
+    record = cert.matrices.get("V") if cert.matrices else None
+    if not record:
+        return None
+    monomials, coefficients = record.get("monomials", []), record.get("exact", [])
+    if len(monomials) != len(coefficients) or any(
+        len(m) != p or any(not isinstance(e, int) or e < 0 or e > 64 for e in m) for m in monomials
+    ):
+        raise EmitInputError("certificate: V's monomials do not fit the error coordinates")
+    return tuple(
+        (tuple(m), _fraction(c, "V")) for m, c in zip(monomials, coefficients, strict=True)
     )
 
 
@@ -301,6 +318,18 @@ def _spec(key: str, summary: str, arg: str, n_in: int, outputs, **kw) -> Functio
     return FunctionSpec(key, summary, arg, n_in, tuple(outputs), **kw)
 
 
+def _polynomial(b: Builder, z: list[int], terms) -> int:
+    """sum_k c_k prod_i z_i^(e_ki) by repeated products (coefficients as nearest doubles)."""
+    V = None
+    for exponents, coefficient in terms:
+        term = b.const(float(coefficient))
+        for zi, e in zip(z, exponents, strict=True):
+            for _ in range(e):
+                term = b.op("mul", term, zi)
+        V = term if V is None else b.op("add", V, term)
+    return b.const(0.0) if V is None else V
+
+
 def _quadratic_form(b: Builder, z: list[int], P) -> int:
     """z' P z with P's entries as the nearest doubles (zero entries skipped)."""
     V = None
@@ -344,8 +373,11 @@ def _build(problem, rom_filter, control, cert) -> list[tuple[FunctionSpec, Progr
                   N, [("u_out", M)], status=True), u + [_finite_flag(b, xl["r"])])  # fmt: skip
     if cert is not None and cert.has_V:
         z = asm.with_references(sp.ImmutableMatrix([e for _, e in cert.coordinates]), x, xl)
-        V = _quadratic_form(b, z, cert.P)
-        add(_spec("V", "V(x) = z'Pz, z = T(x, r, r_ff)", "x", N, [("V", 1)], scalar=True), [V])
+        if cert.V_terms is None:
+            V, what = _quadratic_form(b, z, cert.P), "V(x) = z'Pz, z = T(x, r, r_ff)"
+        else:
+            V, what = _polynomial(b, z, cert.V_terms), "V(x) = V(z), z = T(x, r, r_ff) (SOS)"
+        add(_spec("V", what, "x", N, [("V", 1)], scalar=True), [V])
         if cert.mu is not None:
             B = b.op("sub", xl["h"], b.op("div", V, b.const(float(cert.mu))))
             add(_spec("B", "B(x) = h(pi(x)) - V(x)/mu", "x", N, [("B", 1)], scalar=True), [B])

@@ -210,6 +210,13 @@ def _key(v) -> object:
     return v._mpf_ if isinstance(v, mpmath.mpf) else v
 
 
+def _monomial(z, exponents):
+    out = mpmath.mpf(1)
+    for zi, e in zip(z, exponents, strict=True):
+        out *= zi**e
+    return out
+
+
 def _mp(value) -> mpmath.mpf:
     r = sp.Rational(value)
     return mpmath.mpf(int(r.p)) / int(r.q)
@@ -263,11 +270,13 @@ class Reference:
         args = [*x, *r, *rff]
         self._control = None if control is None else _lambdify(args, list(rounded(control)))
         self._T = None
-        self._P = self._mu = None
+        self._P = self._mu = self._V_terms = None
         if cert is not None and cert.has_V:
             T = rounded(sp.ImmutableMatrix([e for _, e in cert.coordinates]))
             self._T = _lambdify(args, list(T))
             self._P = [[_mp(float(v)) for v in row] for row in cert.P]
+            if cert.V_terms is not None:
+                self._V_terms = [(e, _mp(float(c))) for e, c in cert.V_terms]
             if cert.mu is not None:
                 self._mu = _mp(float(cert.mu))
         self._cache: dict[tuple, dict | None] = {}
@@ -339,7 +348,10 @@ class Reference:
             out["u"] = list(self._control(*args))
         if self._T is not None:
             z = list(self._T(*args))
-            V = sum(self._P[i][j] * z[i] * z[j] for i in range(len(z)) for j in range(len(z)))
+            if self._V_terms is None:
+                V = sum(self._P[i][j] * z[i] * z[j] for i in range(len(z)) for j in range(len(z)))
+            else:
+                V = sum(c * _monomial(z, e) for e, c in self._V_terms)
             out["V"] = V
             if self._mu is not None:
                 out["B"] = yr["h"] - V / self._mu
