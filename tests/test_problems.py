@@ -38,7 +38,8 @@ def test_shipped_problem_has_a_source_comment(path) -> None:
 
 
 @pytest.mark.parametrize(
-    "stem", ["double_integrator", "quadrotor", "manipulator_2link", "hopper_linear"]
+    "stem",
+    ["double_integrator", "quadrotor", "manipulator_2link", "hopper_linear", "cubic_damping"],
 )
 def test_exact_roms_are_proved_exact(stem) -> None:
     model = derive_model(load_problem(PROBLEMS / f"{stem}.yaml"))

@@ -286,13 +286,41 @@ def _error_dynamics(inputs: ReportInputs) -> list[Block]:
         blocks.append(Table(("z_i", "T_i(x, r, r_ff)", "bound"), rows, frozenset({0, 1})))
     else:
         blocks.append(para("The certificate records no error coordinates."))
+    polynomial = (cert.matrices or {}).get("V")
     if cert.matrices:
-        blocks.append(para("zdot = A z + E w and psi(x) - r = C z exactly; V = z' P z:"))
+        route = {
+            "local": "zdot = A z + E w + phi (phi sector-bounded on D) and psi(x) - r = C z",
+            "sos": "zdot = A z + phi(z) + E w (polynomial) and psi(x) - r = C z",
+        }.get(cert.route, "zdot = A z + E w and psi(x) - r = C z exactly")
+        shape = (
+            "V(z) is the polynomial below, with V >= z' P z (P = P_low)"
+            if polynomial
+            else "V = z' P z"
+        )
+        blocks.append(para(f"{route}; {shape}:"))
         for name in ("A", "E", "C", "P"):
             if name in cert.matrices:
                 blocks += _matrix_equation(name, cert.matrices[name])
+    if polynomial:
+        blocks += _polynomial_V(polynomial, [c.get("name", "") for c in cert.error_coordinates])
     blocks += _disturbance(cert.disturbance)
     return blocks
+
+
+def _polynomial_V(record: dict, names: list[str]) -> list[Block]:
+    """The SOS route's V(z) as text (monomials in the coordinate names, exact coefficients)."""
+    terms = []
+    pairs = zip(record.get("monomials", []), record.get("exact", []), strict=False)
+    for mono, coefficient in pairs:
+        factors = [
+            n if e == 1 else f"{n}^{e}" for n, e in zip(names, mono, strict=False) if e
+        ]
+        terms.append(f"({coefficient}) " + " ".join(factors))
+    text = " + ".join(terms) or "0"
+    return [
+        para(f"V(z) has {len(terms)} terms (exact coefficients):"),
+        Preformatted(text),
+    ]
 
 
 def _disturbance(dist: dict) -> list[Block]:
