@@ -19,6 +19,7 @@ __all__ = [
     "ProblemError",
     "ExpressionError",
     "ModelError",
+    "SolverUnavailableError",
 ]
 
 EXIT_OK = 0
@@ -86,3 +87,13 @@ class ProblemError(RomsynthError, ValueError):
 
 class ModelError(ProblemError):
     """A problem file that parses but whose model is inconsistent (shapes, dependencies)."""
+
+
+class SolverUnavailableError(RomsynthError):
+    """No SDP solver that the LMI route can use is installed (exit 3).
+
+    The message names the solver the problem asked for (``certificate.options.solver``),
+    the fallback (SCS) and what cvxpy reports as installed.
+    """
+
+    exit_code = EXIT_INTERNAL

@@ -14,11 +14,21 @@ When w vanishes identically (E is dropped) it maximises lambda_min(Q) instead.
 lambda enters bilinearly, so it is swept over (alpha, -2 max Re eig A); the program is
 built once with cvxpy Parameters. Solver answers are advice: only :func:`check_solution`
 turns them into a condition labelled ``sdp+check``.
+
+Solver faults (docs/security.md): no usable solver installed raises
+:class:`~romsynth.errors.SolverUnavailableError` (exit 3, naming the solver); a
+``SolverError`` or an answer the check refuses moves on to the fallback solver (SCS),
+and the answer records which solver gave it (``solver``) and what failed before
+(``fallback``); ``optimal_inaccurate`` answers are kept as advice for the exact check;
+an answer holding NaN or inf (or a singular Q) is no answer; ``infeasible`` is no answer
+and ends the attempt at that lambda. Non-finite problem data (A, E, C beyond floating-point
+range) is bad input: :class:`~romsynth.errors.ProblemError` (exit 2).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from fractions import Fraction
@@ -26,6 +36,7 @@ from fractions import Fraction
 import numpy as np
 
 from romsynth import exact
+from romsynth.errors import ProblemError, SolverUnavailableError
 
 __all__ = [
     "SectorProgram",
@@ -37,9 +48,11 @@ __all__ = [
     "decay_grid",
     "check_solution",
     "max_decay",
+    "FALLBACK_SOLVER",
 ]
 
 ETA = 1e-7
+FALLBACK_SOLVER = "SCS"
 # SCS runs to its iteration limit on points it cannot solve; bounded so a sweep stays fast.
 _SOLVER_OPTIONS = {"SCS": {"max_iters": 5000}}
 
@@ -49,7 +62,9 @@ class LmiAnswer:
     """One solve of the program at a fixed lambda.
 
     ``status`` is the solver's own word (advice only); ``P`` and ``gamma`` are None when
-    the solver found no answer.
+    the solver found no answer (``status`` then says why, for every solver tried).
+    ``solver`` is the solver the answer came from; ``fallback`` says what failed on the
+    solvers tried before it (empty when the first solver answered).
     """
 
     decay: float
@@ -59,10 +74,17 @@ class LmiAnswer:
     status: str
     seconds: float
     tau: float | None = None  # the S-procedure multiplier of the sector route
+    fallback: str = ""
 
     @property
     def found(self) -> bool:
         return self.P is not None and self.gamma is not None
+
+    @property
+    def source(self) -> str:
+        """Which solver answered, its status, and what failed before it, in words."""
+        text = f"{self.solver} ({self.status})"
+        return text + (f", after {self.fallback}" if self.fallback else "")
 
 
 @dataclass(frozen=True)
@@ -88,7 +110,47 @@ class LmiCheck:
 
 def max_decay(A: np.ndarray) -> float:
     """-2 max Re eig(A): the supremum of decay rates of V = z'Pz for zdot = A z."""
+    A = finite_data(A=A)[0]
     return float(-2.0 * np.max(np.linalg.eigvals(A).real))
+
+
+def finite_data(**matrices: object) -> list[np.ndarray]:
+    """The matrices as floats; ProblemError (exit 2) when an entry is NaN or beyond range.
+
+    A, E and C are exact; an entry such as exp(1400) (a gain squared, a huge parameter)
+    has no floating-point value, and no solver or eigenvalue routine can use it.
+    """
+    out = []
+    for name, m in matrices.items():
+        try:
+            arr = np.array(m, dtype=float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise ProblemError(
+                f"the error dynamics matrix {name} has an entry that is not a real number "
+                f"({exc}); it comes from fom.dynamics, interface.control and "
+                "certificate.error_coordinates"
+            ) from None
+        bad = np.argwhere(~np.isfinite(arr)) if arr.size else []
+        if len(bad):
+            where = "][".join(str(int(k)) for k in bad[0])
+            exact_entry = _entry_text(m, tuple(int(k) for k in bad[0]))
+            raise ProblemError(
+                f"the error dynamics matrix {name}[{where}] = {exact_entry} is "
+                f"{arr[tuple(bad[0])]} in floating point (beyond +-1.8e308): the numbers in "
+                "fom.dynamics, interface.control and certificate.error_coordinates are too "
+                "large for the solver; rescale the problem (other units) or lower the gains"
+            )
+        out.append(arr)
+    return out
+
+
+def _entry_text(m: object, index: tuple[int, ...]) -> str:
+    try:
+        entry = m[index] if len(index) > 1 else m[index[0]]  # type: ignore[index]
+    except Exception:  # noqa: BLE001 - only for the message
+        return "?"
+    text = str(entry)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def decay_grid(alpha: float, top: float, samples: int) -> np.ndarray:
@@ -107,7 +169,7 @@ class BoundedRealProgram:
 
         self._cp = cp
         self.exact_data = (A, E, C)
-        self.A, self.E, self.C = (np.array(m, dtype=float) for m in (A, E, C))
+        self.A, self.E, self.C = finite_data(A=A, E=E, C=C)
         p = self.A.shape[0]
         q = self.E.shape[1] if self.E.size else 0
         self.with_disturbance = q > 0
@@ -136,43 +198,84 @@ class BoundedRealProgram:
         self.solver_names = _solver_order(solver)
 
     def solve(self, decay: float) -> LmiAnswer:
-        """Solve at ``decay``; tries the configured solver, then the fallback (SCS)."""
+        """Solve at ``decay``; tries the configured solver, then the fallback (SCS).
+
+        A ``SolverError``, a status without an answer, or an answer holding NaN or inf
+        moves on to the next solver; ``infeasible`` ends the attempt (no answer).
+        """
         self.decay.value = float(decay)
-        last = "not run"
+        failures: list[str] = []
         for name in self.solver_names:
             start = time.perf_counter()
             try:
                 self.problem.solve(solver=name, **_SOLVER_OPTIONS.get(name, {}))
             except self._cp.error.SolverError as exc:
-                last = f"{name}: solver error ({exc})"
+                failures.append(f"{name}: solver error ({_short(exc)})")
                 continue
-            status = self.problem.status
+            status = str(self.problem.status)
             seconds = time.perf_counter() - start
+            fallback = "; ".join(failures)
             if status in ("optimal", "optimal_inaccurate") and self.Q.value is not None:
-                gamma = float(self.gamma.value) if self.with_disturbance else 0.0
-                Q = np.array(self.Q.value)
-                P = np.linalg.inv((Q + Q.T) / 2)
-                return LmiAnswer(decay, gamma, (P + P.T) / 2, name, status, seconds)
+                answer = self._answer(decay, name, status, seconds, fallback)
+                if answer is not None:
+                    return answer
+                failures.append(
+                    f"{name}: {status}, but the answer holds NaN or inf or a singular Q "
+                    "(treated as no answer)"
+                )
+                continue
             if status in ("infeasible", "infeasible_inaccurate"):
-                return LmiAnswer(decay, None, None, name, status, seconds)
-            last = f"{name}: {status}"
-        return LmiAnswer(decay, None, None, self.solver_names[-1], last, 0.0)
+                return LmiAnswer(decay, None, None, name, status, seconds, fallback=fallback)
+            failures.append(f"{name}: {status}")
+        return LmiAnswer(
+            decay, None, None, self.solver_names[-1], "; ".join(failures) or "not run", 0.0
+        )
+
+    def _answer(
+        self, decay: float, name: str, status: str, seconds: float, fallback: str
+    ) -> LmiAnswer | None:
+        """The solver's Q and gamma as an answer in P = Q^-1; None when not finite."""
+        gamma = self.gamma.value if self.with_disturbance else 0.0
+        if gamma is None:
+            return None
+        gamma = float(np.asarray(gamma, dtype=float))
+        Q = np.array(self.Q.value, dtype=float)
+        if not (np.all(np.isfinite(Q)) and math.isfinite(gamma)):
+            return None
+        try:
+            P = np.linalg.inv((Q + Q.T) / 2)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(P)):
+            return None
+        return LmiAnswer(decay, gamma, (P + P.T) / 2, name, status, seconds, fallback=fallback)
 
     def solve_checked(self, decay: float) -> tuple[LmiAnswer, LmiCheck | None]:
-        """Solve, then check exactly; when the first solver's answer fails the check, try
-        the next one (SCS) and check that too. Returns the first answer that passes, or the
-        last answer with its failed check (or None when no solver answered)."""
+        """Solve, then check exactly; when the first solver's answer fails the check (or
+        there is none: a solver error, NaN), try the next one (SCS) and check that too.
+        Returns the first answer that passes, with ``fallback`` saying what failed before
+        it, or the last answer with its failed check (or None when no solver answered)."""
         answer, check = None, None
+        failures: list[str] = []
         for name in self.solver_names:
             answer = self._solve_with(decay, name)
+            if failures:
+                answer = dataclasses.replace(answer, fallback="; ".join(failures))
             if not answer.found:
                 if answer.status.startswith("infeasible"):
                     return answer, None
+                failures.append(answer.status)
                 continue
-            check = check_solution(answer, *self.exact_data)
+            check = self._check(answer)
             if check.holds:
                 return answer, check
+            failures.append(f"{name}: {answer.status}, answer refused by the exact check")
+        if answer is not None and not answer.found and len(failures) > 1:
+            answer = dataclasses.replace(answer, status="; ".join(failures), fallback="")
         return answer, check
+
+    def _check(self, answer: LmiAnswer) -> LmiCheck:
+        return check_solution(answer, *self.exact_data)
 
     def _solve_with(self, decay: float, name: str) -> LmiAnswer:
         saved = self.solver_names
@@ -184,15 +287,25 @@ class BoundedRealProgram:
 
 
 def _solver_order(solver: str) -> list[str]:
+    """The configured solver, then the fallback, among those cvxpy has installed."""
     import cvxpy as cp
 
     installed = set(cp.installed_solvers())
-    order = [s for s in (solver.upper(), "SCS") if s in installed]
+    wanted = list(dict.fromkeys((solver.upper(), FALLBACK_SOLVER)))
+    order = [s for s in wanted if s in installed]
     if not order:
-        raise RuntimeError(
-            f"neither {solver} nor SCS is installed (cvxpy sees {sorted(installed)})"
+        seen = ", ".join(sorted(installed)) or "none"
+        raise SolverUnavailableError(
+            f"no SDP solver for the LMI route: {solver.upper()} (certificate.options."
+            f"solver) is not installed, nor the fallback {FALLBACK_SOLVER} (cvxpy sees: "
+            f"{seen}); install one, e.g. pip install {solver.lower()} scs"
         )
-    return list(dict.fromkeys(order))
+    return order
+
+
+def _short(exc: BaseException, limit: int = 200) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def check_solution(
@@ -246,7 +359,7 @@ class SectorProgram(BoundedRealProgram):
         self._cp = cp
         self.sector = float(L)
         self.exact_data = (A, E, C)
-        self.A, self.E, self.C = (np.array(m, dtype=float) for m in (A, E, C))
+        self.A, self.E, self.C = finite_data(A=A, E=E, C=C)
         p = self.A.shape[0]
         q = self.E.shape[1] if self.E.size else 0
         self.with_disturbance = q > 0
@@ -285,22 +398,22 @@ class SectorProgram(BoundedRealProgram):
     def solve(self, decay: float) -> LmiAnswer:
         answer = super().solve(decay)
         if answer.found:
-            tau = 1.0 / max(float(self.eps_s.value), 1e-300)
+            eps_s = self.eps_s.value
+            eps_s = math.nan if eps_s is None else float(np.asarray(eps_s, dtype=float))
+            if not math.isfinite(eps_s):
+                return dataclasses.replace(
+                    answer,
+                    P=None,
+                    gamma=None,
+                    status=f"{answer.solver}: {answer.status}, but the multiplier eps_s is "
+                    f"{eps_s} (treated as no answer)",
+                )
+            tau = 1.0 / max(eps_s, 1e-300)
             answer = dataclasses.replace(answer, tau=tau)
         return answer
 
-    def solve_checked(self, decay: float):
-        answer, check = None, None
-        for name in self.solver_names:
-            answer = self._solve_with(decay, name)
-            if not answer.found:
-                if answer.status.startswith("infeasible"):
-                    return answer, None
-                continue
-            check = check_sector_solution(answer, *self.exact_data, self.sector)
-            if check.holds:
-                return answer, check
-        return answer, check
+    def _check(self, answer: LmiAnswer) -> LmiCheck:
+        return check_sector_solution(answer, *self.exact_data, self.sector)
 
 
 def check_sector_solution(answer: LmiAnswer, A, E, C, L: float, gamma_slack: float = 1e-6):
