@@ -72,6 +72,7 @@ class _Run:
     interface: dict[str, object] = field(default_factory=dict)
     sector: Fraction | None = None
     sector_w: Fraction | None = None
+    sector_rows: tuple | None = None  # (Lz, Lw) of the row-wise sector bound
     dynamics_local: object = None
     black_box: object = None
     started: float = field(default_factory=time.perf_counter)
@@ -399,6 +400,12 @@ def _sector(run: _Run, dynamics) -> None:
     from romsynth.synthesis.local import sector_bound
 
     run.dynamics_local = dynamics
+    if (
+        run.problem.certificate.option("sector", "norm") == "rows"
+        and not dynamics.phi.is_zero_matrix
+    ):
+        _row_sector(run, dynamics)
+        return
     result = sector_bound(dynamics)
     if result is None:
         run.sector = Fraction(0)
@@ -419,6 +426,67 @@ def _sector(run: _Run, dynamics) -> None:
         qw = _sector_quantity("L_w", result.w, f"sup over {domain} of ||d phi / dw||_2")
         run.sector_w = None if qw.label != "interval" else exact.to_fraction(float(qw.value))
     _sector_condition(run, q, qw)
+
+
+def _row_sector(run: _Run, dynamics) -> None:
+    """|phi_i| <= sum_j L_ij |z_j| (+ Lw_ik |w_k|): every entry bounded soundly."""
+    from romsynth.synthesis.local import row_sector_bounds
+
+    bounds = row_sector_bounds(dynamics)
+    Lz, Lw = bounds.matrices()
+    entries = [b for row in bounds.z + bounds.w for b in row if b is not None]
+    missing = [b.quantity if hasattr(b, "quantity") else "?" for b in entries if b.upper is None]
+    ok = not missing
+    if ok:
+        up = lambda v: exact.to_fraction(float(v))  # noqa: E731
+        run.sector_rows = ([[up(v) for v in r] for r in Lz], [[up(v) for v in r] for r in Lw])
+        run.sector = max((v for r in run.sector_rows[0] + run.sector_rows[1] for v in r), default=0)
+        run.matrices["L_rows"] = {
+            "rows": [
+                list(map(float, rz)) + list(map(float, rw))
+                for rz, rw in zip(*run.sector_rows, strict=True)
+            ],
+            "exact": [
+                [exact.fraction_text(v) for v in list(rz) + list(rw)]
+                for rz, rw in zip(*run.sector_rows, strict=True)
+            ],
+        }
+    worst = max(
+        entries, key=lambda b: (b.upper or 0) / max(b.lower or 1e-300, 1e-300), default=None
+    )
+    largest = max((b.upper for b in entries if b.upper is not None), default=0.0)
+    run.constants.append(
+        Quantity(
+            "L_rows_max",
+            largest,
+            "interval" if ok else "sampled",
+            "the largest entry bound sup |d phi_i / d zeta_j| over the domain",
+            exact=exact.fraction_text(exact.to_fraction(float(largest))),
+        )
+    )
+    run.add(
+        Condition(
+            "sector_bound",
+            "|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on the domain (every entry a "
+            "sound bound of |d phi_i / d(z, w)_j|)",
+            "certification doc, section 3 (S-procedure, one multiplier per row)",
+            ok,
+            "interval" if ok else "sampled",
+            value=largest,
+            detail=(
+                f"{len(entries)} entries bounded, largest {largest:.6g}"
+                + (
+                    f"; loosest upper/sampled ratio {worst.upper / max(worst.lower, 1e-300):.3g}"
+                    if worst is not None and worst.upper and worst.lower
+                    else ""
+                )
+                if ok
+                else f"entries not bounded: {', '.join(map(str, missing[:5]))}"
+            ),
+        )
+    )
+    if not ok:
+        raise _Stop
 
 
 def _sector_quantity(name: str, result, how: str) -> Quantity:
@@ -518,7 +586,11 @@ def _sweep(run: _Run, dynamics, top: float):
     p = run.problem
     E = dynamics.E if not _w_vanishes(run, dynamics) else sp.zeros(dynamics.size, 0)
     solver = str(p.certificate.option("solver"))
-    if p.certificate.route == "local" and run.sector_w is not None:
+    if p.certificate.route == "local" and run.sector_rows is not None:
+        from romsynth.synthesis.sector import RowSectorProgram
+
+        program = RowSectorProgram(dynamics.A, E, dynamics.C, *run.sector_rows, solver=solver)
+    elif p.certificate.route == "local" and run.sector_w is not None:
         from romsynth.synthesis.sector import JointSectorProgram
 
         program = JointSectorProgram(
@@ -545,6 +617,7 @@ def _sweep(run: _Run, dynamics, top: float):
                     "gamma": answer.gamma,
                     "solver": answer.solver,
                     "status": answer.status,
+                    "fallback": getattr(answer, "fallback", ""),
                     "checked": ok,
                     "c": None,
                 }
@@ -593,7 +666,12 @@ def _sector_tolerance(run: _Run, dynamics, E, solver: str, lam: float, steps: in
     L, Lw = float(run.sector), None if run.sector_w is None else float(run.sector_w)
 
     def passes(t: float) -> bool:
-        if Lw is None:
+        if run.sector_rows is not None:
+            from romsynth.synthesis.sector import RowSectorProgram
+
+            Lz_, Lw_ = ([[t * float(v) for v in r] for r in m] for m in run.sector_rows)
+            program = RowSectorProgram(dynamics.A, E, dynamics.C, Lz_, Lw_, solver)
+        elif Lw is None:
             program = SectorProgram(dynamics.A, E, dynamics.C, t * L, solver)
         else:
             program = JointSectorProgram(dynamics.A, E, dynamics.C, t * L, t * Lw, solver)
@@ -606,6 +684,13 @@ def _sector_tolerance(run: _Run, dynamics, E, solver: str, lam: float, steps: in
     for _ in range(steps):
         mid = math.sqrt(low * high)
         low, high = (mid, high) if passes(mid) else (low, mid)
+    if run.sector_rows is not None:
+        return (
+            f"; at lambda = {lam:.4g} the row-wise sector LMI passes only with every bound "
+            f"L_ij scaled by {low:.3g} (the largest, {L:.4g}, would have to be "
+            f"{low * L:.4g}): shrink the domain D (and the disturbance box), or speed up "
+            "the tracking loop"
+        )
     limit = f"L <= {low * L:.4g}" + ("" if Lw is None else f", L_w <= {low * Lw:.4g}")
     return (
         f"; at lambda = {lam:.4g} the sector LMI passes only up to {limit}, while the sound "
@@ -636,6 +721,7 @@ def _refine_edge(program, grid, answers, run: _Run, steps: int = 8) -> list:
                 "gamma": answer.gamma,
                 "solver": answer.solver,
                 "status": answer.status,
+                "fallback": getattr(answer, "fallback", ""),
                 "checked": ok,
                 "c": None,
             }
@@ -1231,7 +1317,7 @@ def _record_lmi(run: _Run, outcome: _Outcome) -> None:
         "rows": [[float(v) for v in row] for row in check.P],
         "exact": [[exact.fraction_text(v) for v in row] for row in check.P],
     }
-    solver = f"{answer.solver} ({answer.status})"
+    solver = getattr(answer, "source", None) or f"{answer.solver} ({answer.status})"
     tau = getattr(check, "tau", None)
     extra = {}
     title = "the decay LMI [[A'P + PA + lambda P, PE], [E'P, -gamma I]] <= 0 holds"
@@ -1240,6 +1326,12 @@ def _record_lmi(run: _Run, outcome: _Outcome) -> None:
         title = (
             "the sector decay LMI [[A'P + PA + lambda P + tau L^2 I, PE, P], "
             "[E'P, -gamma I, 0], [P, 0, -tau I]] <= 0 holds"
+        )
+    if getattr(check, "taus", None):
+        extra = {"taus": ", ".join(exact.fraction_text(t) for t in check.taus)}
+        title = (
+            "the row-wise sector decay LMI [[A'P + PA + lambda P + Dz, PE, P], "
+            "[E'P, Dw - gamma I, 0], [P, 0, -diag(tau)]] <= 0 holds"
         )
     if getattr(check, "sector_w", None) is not None:
         extra["L_w"] = exact.fraction_text(check.sector_w)
@@ -1385,6 +1477,8 @@ def _start_condition(run: _Run, rom_filter, outcome: _Outcome, c: Fraction, mu: 
     box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
     h0 = inf(rom_filter.h, box, quantity="h(y0)", time_limit=2.0)
     v0 = outcome.v0
+    if v0 is None and _start_below_inflation(run, rom_filter, box, y0, c):
+        return
     if h0.rigorous is None or v0 is None:
         run.add(
             Condition(
@@ -1425,6 +1519,40 @@ def _start_condition(run: _Run, rom_filter, outcome: _Outcome, c: Fraction, mu: 
             detail=detail,
         )
     )
+
+
+def _start_below_inflation(run: _Run, rom_filter, box, y0, c: Fraction) -> bool:
+    """When V(x0) has no enclosure (kappa undefined at pi(x0)), the start may still be
+    provably outside W: B + c = h - V/mu + c <= h + c < 0 needs only h(pi(x0)) + c < 0."""
+    from romsynth.bounds import sup
+
+    h_up = sup(rom_filter.h, box, quantity="h(y0)", time_limit=2.0).rigorous
+    if h_up is None or exact.to_fraction(h_up) + c >= 0:
+        return False
+    at = dict(zip(run.problem.rom.states, (sp.nsimplify(v) for v in y0), strict=True))
+    a0 = [sp.simplify(e.subs(at)) for e in rom_filter.a]
+    b0 = sp.simplify(rom_filter.b.subs(at))
+    where = ""
+    if all(e == 0 for e in a0) and b0.is_number and b0 >= 0:
+        where = (
+            f"; there L_g h = 0 and b = {sp.sstr(b0)} >= 0: no input meets the ISSf condition "
+            "and the filter is undefined"
+        )
+    run.add(
+        Condition(
+            "start_in_W",
+            "the start x0 lies in W = {B + c >= 0} and Omega_beta",
+            "Theorem 2",
+            False,
+            "interval",
+            value=float(h_up) + float(c),
+            margin=float(h_up) + float(c),
+            detail=f"the start lies outside W: h(pi(x0)) <= {float(h_up):.6g} and c = "
+            f"{float(c):.6g}, so B(x0) + c <= h(pi(x0)) + c = {float(h_up) + float(c):.6g} < 0 "
+            f"whatever V(x0) is (pi(x0) = {y0}){where}; move the start out of the obstacle",
+        )
+    )
+    return True
 
 
 def _domain_condition(run: _Run, dynamics, outcome: _Outcome) -> None:

@@ -70,12 +70,6 @@ def test_a_start_outside_w_is_not_certified_not_bad_input(centre_run) -> None:
     assert failing == ["start_in_W"], failing  # the LMI, the bounds and the ISSf all hold
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="certify.py _start_condition reports 'h(y0) or V(x0) could not be enclosed' "
-    "(label sampled) when V(x0) has no enclosure because kappa is undefined at pi(x0); "
-    "it should say the start lies outside W with h(pi(x0)), c and B + c <= h + c",
-)
 def test_the_message_says_the_start_lies_outside_w_with_the_numbers(centre_run) -> None:
     _, _, output, data = centre_run
     start = next(c for c in data["conditions"] if c["key"] == "start_in_W")

@@ -68,9 +68,10 @@ def _table_html(t: Table) -> str:
     head = "".join(f"<th>{escape(h)}</th>" for h in t.headers)
     rows = []
     for row in t.rows:
+        texts = [escape(str(c)) for c in row]
         cells = "".join(
-            f"<td><code>{escape(c)}</code></td>" if i in t.code else f"<td>{escape(c)}</td>"
-            for i, c in enumerate(row)
+            f"<td><code>{c}</code></td>" if i in t.code else f"<td>{c}</td>"
+            for i, c in enumerate(texts)
         )
         rows.append(f"<tr>{cells}</tr>")
     caption = f"<caption>{escape(t.caption)}</caption>" if t.caption else ""

@@ -680,7 +680,7 @@ class _Builder:
 
 _DEFAULT_OPTIONS: dict[str, Callable[[], pydantic.BaseModel]] = {
     "lmi": S.LmiOptions,
-    "local": S.LmiOptions,
+    "local": S.LocalOptions,
     "sos": S.SosOptions,
     "empirical": S.EmpiricalOptions,
 }

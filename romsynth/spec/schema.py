@@ -29,6 +29,7 @@ __all__ = [
     "CertificateSection",
     "ErrorCoordinateEntry",
     "LmiOptions",
+    "LocalOptions",
     "SosOptions",
     "GivenOptions",
     "EmpiricalOptions",
@@ -177,6 +178,14 @@ class LmiOptions(_Strict):
     solver: Literal["clarabel", "scs"] = "clarabel"
 
 
+class LocalOptions(LmiOptions):
+    sector: Literal["norm", "rows"] = Field(
+        default="norm",
+        description="norm: ||phi|| <= L ||z|| (+ L_w ||w||); rows: |phi_i| <= sum_j L_ij |z_j| "
+        "(+ w terms), one S-procedure multiplier per row (tighter, more bounds)",
+    )
+
+
 class SosOptions(_Strict):
     degree: int = Field(default=2, ge=2, le=8)
     lambda_samples: int = Field(default=20, ge=3, le=2000)
@@ -213,7 +222,7 @@ class CertificateSection(_Strict):
     )
     mu: Expr = Field(default="auto", description="mu > 0 in eq. B, or 'auto'")
     lmi: LmiOptions | None = None
-    local: LmiOptions | None = None
+    local: LocalOptions | None = None
     sos: SosOptions | None = None
     given: GivenOptions | None = None
     empirical: EmpiricalOptions | None = None

@@ -244,3 +244,43 @@ def sector_bound(dyn: LocalErrorDynamics, time_limit: float = 60.0, max_boxes: i
         sup_spectral_norm(Jz, box, quantity="L", **budget),
         sup_spectral_norm(Jw, box, quantity="L_w", **budget),
     )
+
+
+@dataclass(frozen=True)
+class RowSectorBounds:
+    """|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on D (x W): one Bound per entry of
+    d phi / d(z, w) (None where the entry is identically zero), by the scalar mean value
+    theorem on the convex domain (phi(0, 0) = 0)."""
+
+    z: tuple[tuple[object | None, ...], ...]
+    w: tuple[tuple[object | None, ...], ...]
+
+    def matrices(self) -> tuple[list[list[float | None]], list[list[float | None]]]:
+        """Sound upper bounds (None: not bounded) for every entry, zero where phi_ij = 0."""
+
+        def up(b):
+            return 0.0 if b is None else b.upper
+
+        return [[up(b) for b in row] for row in self.z], [[up(b) for b in row] for row in self.w]
+
+
+def row_sector_bounds(
+    dyn: LocalErrorDynamics, time_limit: float = 10.0, max_boxes: int = 2000
+) -> RowSectorBounds:
+    """sup over the domain of |d phi_i / d z_j| and |d phi_i / d w_k|, entry by entry."""
+    from romsynth.bounds import sup_abs
+
+    box = _domain_box(dyn)
+    w = list(dyn.w_symbols) if dyn.phi_depends_on_w else []
+    budget = {"time_limit": time_limit, "max_boxes": max_boxes}
+
+    def entry(expr: sp.Expr, name: str):
+        if expr == 0:
+            return None
+        return sup_abs(expr, box, quantity=name, **budget)
+
+    z_rows, w_rows = [], []
+    for i, e in enumerate(dyn.phi):
+        z_rows.append(tuple(entry(sp.diff(e, s), f"L[{i},{j}]") for j, s in enumerate(dyn.symbols)))
+        w_rows.append(tuple(entry(sp.diff(e, s), f"Lw[{i},{k}]") for k, s in enumerate(w)))
+    return RowSectorBounds(tuple(z_rows), tuple(w_rows))

@@ -146,3 +146,162 @@ def check_joint_sector_solution(
     )
     lyap2 = exact.prove_negative_semidefinite_with_margin(exact.symmetrize(M))
     return JointSectorCheck(lam, gamma, base.rho, P, lyap2, base.lyap1, tau, Lq, Lw)
+
+
+# ------------------------------------------------------------------------- row-wise sectors
+@dataclass(frozen=True)
+class RowSectorCheck(LmiCheck):
+    """The exact check of the row-wise sector LMI: the multipliers and the bounds used."""
+
+    taus: tuple[Fraction, ...] = ()
+    Lz: tuple[tuple[Fraction, ...], ...] = ()
+    Lw: tuple[tuple[Fraction, ...], ...] = ()
+
+
+def row_weights(Lz, Lw) -> tuple[list[list[float]], list[list[float]]]:
+    """m_i L_ij^2: phi_i^2 <= (sum_j L_ij |zeta_j|)^2 <= m_i sum_j L_ij^2 zeta_j^2 (Cauchy-
+    Schwarz; m_i the number of non-zero bounds in row i)."""
+    out_z, out_w = [], []
+    for rz, rw in zip(Lz, Lw, strict=True):
+        m = sum(1 for v in list(rz) + list(rw) if v != 0)
+        out_z.append([m * v * v for v in rz])
+        out_w.append([m * v * v for v in rw])
+    return out_z, out_w
+
+
+@dataclass(frozen=True)
+class RowAnswer(LmiAnswer):
+    """An answer of the row-wise program: also the multipliers tau_i."""
+
+    taus: tuple[float, ...] = ()
+
+
+class RowSectorProgram:
+    """|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k|, one multiplier tau_i per row:
+
+    [[A'P + PA + lambda P + Dz, P E, P], [E'P, Dw - gamma I, 0], [P, 0, -diag(tau)]] <= 0,
+    Dz = diag_j(sum_i tau_i m_i L_ij^2), Dw = diag_k(sum_i tau_i m_i Lw_ik^2), P >= C'C.
+    """
+
+    def __init__(self, A, E, C, Lz, Lw, solver: str = "clarabel"):
+        import cvxpy as cp
+
+        self._cp = cp
+        self.exact_data = (A, E, C)
+        self.Lz = [[float(v) for v in row] for row in Lz]
+        self.Lw = [[float(v) for v in row] for row in Lw]
+        A_, E_, C_ = (np.array(m, dtype=float) for m in (A, E, C))
+        p = A_.shape[0]
+        q = E_.shape[1] if E_.size else 0
+        Wz, Ww = row_weights(self.Lz, self.Lw if q else [[] for _ in self.Lz])
+        self.P = cp.Variable((p, p), symmetric=True)
+        self.gamma = cp.Variable(nonneg=True)
+        self.tau = cp.Variable(p, nonneg=True)
+        self.decay = cp.Parameter(nonneg=True)
+        P = self.P
+        Dz = cp.diag(np.array(Wz).T @ self.tau)
+        top = A_.T @ P + P @ A_ + self.decay * P + Dz
+        if q:
+            Dw = cp.diag(np.array(Ww).T @ self.tau) if any(any(r) for r in Ww) else 0
+            zq = np.zeros((q, p))
+            M = cp.bmat(
+                [
+                    [top, P @ E_, P],
+                    [E_.T @ P, Dw - self.gamma * np.eye(q), zq],
+                    [P, zq.T, -cp.diag(self.tau)],
+                ]
+            )
+        else:
+            M = cp.bmat([[top, P], [P, -cp.diag(self.tau)]])
+        n = M.shape[0]
+        constraints = [(M + M.T) / 2 << -ETA * np.eye(n), P - C_.T @ C_ >> ETA * np.eye(p)]
+        objective = cp.Minimize(self.gamma) if q else cp.Minimize(cp.trace(P))
+        self.problem = cp.Problem(objective, constraints)
+        self.solver_names = _solver_order(solver)
+        self.with_disturbance = q > 0
+
+    def solve(self, decay: float, names: list[str] | None = None) -> LmiAnswer:
+        self.decay.value = float(decay)
+        last = "not run"
+        for name in names or self.solver_names:
+            start = time.perf_counter()
+            try:
+                self.problem.solve(solver=name, **_OPTIONS.get(name, {}))
+            except self._cp.error.SolverError as exc:
+                last = f"{name}: solver error ({exc})"
+                continue
+            status, seconds = self.problem.status, time.perf_counter() - start
+            values = (self.P.value, self.tau.value)
+            if self.with_disturbance:
+                values += (self.gamma.value,)
+            finite = all(v is not None and np.all(np.isfinite(v)) for v in values)
+            if status in ("optimal", "optimal_inaccurate") and finite:
+                P = np.array(self.P.value)
+                gamma = float(self.gamma.value) if self.with_disturbance else 0.0
+                taus = tuple(float(t) for t in self.tau.value)
+                return RowAnswer(decay, gamma, (P + P.T) / 2, name, status, seconds, taus=taus)
+            if status in ("infeasible", "infeasible_inaccurate"):
+                return LmiAnswer(decay, None, None, name, status, seconds)
+            last = f"{name}: {status}"
+        return LmiAnswer(decay, None, None, self.solver_names[-1], last, 0.0)
+
+    def solve_checked(self, decay: float):
+        answer, check = None, None
+        for name in self.solver_names:
+            answer = self.solve(decay, [name])
+            if not answer.found:
+                if answer.status.startswith("infeasible"):
+                    return answer, None
+                continue
+            check = check_row_sector_solution(
+                answer, *self.exact_data, self.Lz, self.Lw, answer.taus
+            )
+            if check.holds:
+                return answer, check
+        return answer, check
+
+
+def check_row_sector_solution(
+    answer: LmiAnswer, A, E, C, Lz, Lw, taus, gamma_slack: float = 1e-6
+) -> RowSectorCheck:
+    """Rebuild the row-wise sector LMI in exact rationals and prove it (module docstring)."""
+    base = check_solution(answer, A, E, C, gamma_slack)
+    P, lam, gamma = base.P, base.decay, base.gamma
+    p = len(P)
+    tau = [max(exact.to_fraction(float(t)), Fraction(0)) for t in taus]
+    Lzq = [[exact.to_fraction(float(v)) for v in row] for row in Lz]
+    E_ = exact.to_rational_matrix(E) if np.asarray(E).size else []
+    q = len(E_[0]) if E_ and E_[0] else 0
+    Lwq = [[exact.to_fraction(float(v)) for v in row] for row in Lw] if q else [[]] * p
+    Wz, Ww = row_weights(Lzq, Lwq)
+    A_ = exact.to_rational_matrix(A)
+    top = exact.add(
+        exact.add(exact.matmul(exact.transpose(A_), P), exact.matmul(P, A_)),
+        exact.scale(lam, P),
+    )
+    for j in range(p):
+        top[j][j] += sum((tau[i] * Wz[i][j] for i in range(p)), Fraction(0))
+    corner = [[-tau[i] if i == j else Fraction(0) for j in range(p)] for i in range(p)]
+    if q:
+        PE = exact.matmul(P, E_)
+        middle = exact.scale(-gamma, exact.identity(q))
+        for k in range(q):
+            middle[k][k] += sum((tau[i] * Ww[i][k] for i in range(p)), Fraction(0))
+        zero = [[Fraction(0)] * p for _ in range(q)]
+        M = exact.block(
+            [[top, PE, P], [exact.transpose(PE), middle, zero], [P, exact.transpose(zero), corner]]
+        )
+    else:
+        M = exact.block([[top, P], [P, corner]])
+    lyap2 = exact.prove_negative_semidefinite_with_margin(exact.symmetrize(M))
+    return RowSectorCheck(
+        lam,
+        gamma,
+        base.rho,
+        P,
+        lyap2,
+        base.lyap1,
+        tuple(tau),
+        tuple(tuple(r) for r in Lzq),
+        tuple(tuple(r) for r in Lwq),
+    )
