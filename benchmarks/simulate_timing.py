@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "benchmarks" / "results" / "simulate_timing.json"
 sys.path.insert(0, str(ROOT))
 
 from romsynth.safety import problem_filter  # noqa: E402
@@ -53,20 +55,27 @@ def time_problem(path: Path, repeats: int, horizon: float) -> dict[str, object]:
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="one run each (CI smoke test)")
+    parser.add_argument("--out", type=Path, default=OUT, help=f"JSON file (default {OUT})")
     args = parser.parse_args()
     repeats = 1 if args.quick else 5
     rows = [time_problem(p, repeats, 10.0) for p in sorted((ROOT / "problems").glob("*.yaml"))]
     result = {
-        "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                    "python": sys.version.split()[0]},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "python": sys.version.split()[0],
+            "load_average_1_5_15_min": ", ".join(f"{v:.2f}" for v in os.getloadavg()),
+        },
         "rows": rows,
     }
-    out = ROOT / "benchmarks" / "results" / "simulate_timing.json"
-    out.write_text(json.dumps(result, indent=2) + "\n")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
     for row in rows:
-        print(f"{row['problem']:20} build {row['build_median_s'] * 1e3:7.1f} ms   "
-              f"simulate {row['simulate_median_s'] * 1e3:7.1f} ms   "
-              f"({row['sim_seconds_per_wall_second']:.0f} s simulated per s)")
+        print(
+            f"{row['problem']:20} build {row['build_median_s'] * 1e3:7.1f} ms   "
+            f"simulate {row['simulate_median_s'] * 1e3:7.1f} ms   "
+            f"({row['sim_seconds_per_wall_second']:.0f} s simulated per s)"
+        )
     return 0
 
 
