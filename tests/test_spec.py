@@ -110,3 +110,20 @@ def test_the_documented_example_is_valid() -> None:
     problem = load_problem_text(text, "docs/problem-format.md")
     assert problem.name == "double_integrator"
     assert dict(problem.parameters)["kg"] == sp.Rational(1, 2)
+
+
+def test_the_library_loader_itself_refuses_nul_bytes_and_non_doubles() -> None:
+    # the checks live in the spec package, so verify and library callers get them too
+    from romsynth.errors import ProblemError
+    from romsynth.spec import load_problem_text
+
+    text = (PROBLEMS / "double_integrator.yaml").read_text()
+    with pytest.raises(ProblemError, match="U\\+0000"):
+        load_problem_text(
+            text.replace("name: double_integrator", "name: double\0integrator"), "n.yaml"
+        )
+    with pytest.raises(ProblemError, match="floating-point range") as info:
+        load_problem_text(text.replace("[kg*(xg - y1)", "[exp(800)*kg*(xg - y1)"), "big.yaml")
+    assert "safety.desired" in str(info.value)
+    with pytest.raises(ProblemError, match="real number"):
+        load_problem_text(text.replace("  ro: 0.5 ", "  ro: sqrt(-1) "), "complex.yaml")

@@ -91,7 +91,30 @@ def load_problem_text(text: str, file: str, source: ProblemSource | None = None)
         spec = S.ProblemFile.model_validate(loaded.data)
     except pydantic.ValidationError as exc:
         raise _convert_validation_error(exc, loaded, file) from None
-    return _Builder(spec, loaded, file, source).build()
+    problem = _Builder(spec, loaded, file, source).build()
+    _refuse_non_doubles(problem, loaded, file)
+    return problem
+
+
+def _refuse_non_doubles(problem: Problem, loaded, file: str) -> None:
+    """A number with no finite real double value: exit 2 with file, line and field."""
+    from romsynth.spec.doubles import unrepresentable
+
+    bad = unrepresentable(problem)
+    if bad is None:
+        return
+    field, expr, why = bad
+    text = str(expr)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    hint = (
+        "the model must be real"
+        if "real" in why
+        else "every computation after loading is in double precision; rescale the "
+        "problem (other units) or simplify the expression"
+    )
+    raise ProblemError(
+        f"the number {text} {why}: {hint}", format_path(field), file, loaded.line_of(field)
+    )
 
 
 # --------------------------------------------------------------------------- structure

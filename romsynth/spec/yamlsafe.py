@@ -61,6 +61,20 @@ class LoadedYaml:
             path = path[:-1]
 
 
+def _reader_refusal(exc, text: str, file: str) -> ProblemError:
+    """A control character (NUL, ...) refused by PyYAML's reader, with its line."""
+    position = getattr(exc, "position", None)
+    line = text.count("\n", 0, position) + 1 if isinstance(position, int) else None
+    code = getattr(exc, "character", None)
+    what = f"U+{code:04X}" if isinstance(code, int) else "a character"
+    return ProblemError(
+        f"not valid YAML: unacceptable character {what}: control characters are not allowed",
+        "",
+        file,
+        line,
+    )
+
+
 class _StrictLoader(yaml.SafeLoader):
     """SafeLoader without implicit resolvers, refusing anchors, aliases and tags."""
 
@@ -114,7 +128,10 @@ def load_yaml_text(text: str, file: str) -> LoadedYaml:
     """
     if len(text.encode("utf-8", errors="replace")) > MAX_FILE_BYTES:
         raise ProblemError(f"file larger than {MAX_FILE_BYTES} bytes", "", file)
-    loader = _StrictLoader(text)
+    try:
+        loader = _StrictLoader(text)  # PyYAML's reader refuses control characters here
+    except yaml.reader.ReaderError as exc:
+        raise _reader_refusal(exc, text, file) from None
     try:
         node = loader.get_single_node()
     except _YamlRefusal as exc:
