@@ -221,6 +221,56 @@ def test_empty_region_is_reported():
     assert "empty" in res.reason
 
 
+def test_several_regions_are_intersected():
+    """Lens of the unit discs about (0, 0) and (1, 0): sup y2 = sqrt(3)/2 at (1/2, sqrt(3)/2)."""
+    box = Box((y1, y2), (-2.0, -2.0), (3.0, 2.0))
+    disc0 = (1 - y1**2 - y2**2, 0)
+    disc1 = (1 - (y1 - 1) ** 2 - y2**2, 0)
+    res = sup(y2, box, regions=[disc0, disc1])
+    top = math.sqrt(3) / 2
+    assert top <= res.rigorous <= top * 1.01
+    assert top * 0.999 <= res.sampled <= top
+    w1, w2 = res.witness
+    assert 1 - w1**2 - w2**2 >= -1e-9 and 1 - (w1 - 1) ** 2 - w2**2 >= -1e-9
+    # region= and regions= together mean the same intersection
+    both = sup(y2, box, region=disc0, regions=[disc1])
+    assert both.rigorous == res.rigorous
+    # each disc alone allows y2 = 1
+    assert sup(y2, box, region=disc0).rigorous >= 1.0
+    # with a margin c each disc grows: radius sqrt(1 + c)
+    grown = sup(y1, box, regions=[disc0, (1 - (y1 - 1) ** 2 - y2**2, sp.Rational(1, 2))])
+    assert 1.0 <= grown.rigorous <= 1.01
+
+
+def test_disjoint_regions_are_an_empty_region():
+    box = Box((y1, y2), (-3.0, -3.0), (3.0, 3.0))
+    far = (1 - (y1 - 2.5) ** 2 - y2**2, 0)
+    res = sup_abs(y1, box, regions=[(1 - y1**2 - y2**2, 0), far], options=FAST)
+    assert res.region_empty and res.upper == 0.0 and res.lower is None
+
+
+def test_region_and_ellipsoid_together():
+    """sup y1 + z1 over the unit disc in y and {z'Pz <= beta}: 1 + sqrt(beta (P^-1)_11)."""
+    z1, z2 = sp.symbols("z1 z2", real=True)
+    P = [[2, 1], [1, 3]]
+    beta = sp.Rational(1, 2)
+    box = Box((y1, y2), (-2.0, -2.0), (2.0, 2.0))
+    disc = (1 - y1**2 - y2**2, 0)
+    res = sup(y1 + z1, box, regions=[disc], ellipsoid=((z1, z2), P, beta), rel_tol=5e-3)
+    exact = 1 + math.sqrt(0.5 * 3 / 5)  # (P^-1)_11 = 3/5
+    assert exact <= res.rigorous <= exact * 1.01
+    # the local optimiser ends on both boundaries; its answer is pulled back inside
+    assert exact * (1 - 1e-6) <= res.sampled <= exact
+
+
+def test_regions_must_be_pairs():
+    box = Box((y1,), (0.0,), (1.0,))
+    with pytest.raises(TypeError):
+        sup(y1, box, regions=(y1, 0))
+    with pytest.raises(TypeError):
+        sup(y1, box, regions=[y1])
+
+
 def test_inf_is_a_rigorous_lower_bound_for_a_margin():
     h = (y1 - 1) ** 2 + y2**2 - sp.Rational(1, 4)
     box = Box((y1, y2), (-1.0, -1.0), (0.0, 1.0))  # away from the obstacle

@@ -10,6 +10,7 @@ from romsynth.bounds.compiler import (
     UnsupportedExpressionError,
     compile_interval,
 )
+from romsynth.bounds.ellipsoid import Ellipsoid, EllipsoidMap, ellipsoid_map
 from romsynth.bounds.enclosure import (
     BoxEnclosure,
     InconsistentAlternativesError,
@@ -30,6 +31,8 @@ __all__ = [
     "Bound",
     "Box",
     "BoxEnclosure",
+    "Ellipsoid",
+    "EllipsoidMap",
     "Extremum",
     "FloatFunction",
     "InconsistentAlternativesError",
@@ -38,6 +41,7 @@ __all__ = [
     "UnsupportedExpressionError",
     "VectorEnclosure",
     "compile_interval",
+    "ellipsoid_map",
     "inf",
     "sup",
     "sup_abs",

@@ -25,6 +25,7 @@ from romsynth.bounds.compiler import float_function
 from romsynth.bounds.enclosure import vector_enclosure
 
 Scores = tuple[float, ...] | None
+Enclosed = tuple[float, Scores, int | None]
 Forms = tuple[tuple[sympy.Expr, ...], ...]
 _SENSES = ("max", "min", "abs")
 
@@ -77,15 +78,18 @@ class ScalarObjective:
         self._enclosure = vector_enclosure((expr,), symbols, affine, forms)
         self._float = _FloatForms((expr,), symbols, forms)
 
-    def enclose(self, lower: Sequence[float], upper: Sequence[float]) -> tuple[float, Scores]:
-        """Rigorous upper bound of the objective over the box, and split scores."""
-        enc = self._enclosure(lower, upper)
+    def enclose(
+        self, lower: Sequence[float], upper: Sequence[float], forms: int | None = None
+    ) -> Enclosed:
+        """Rigorous upper bound over the box, split scores, useful forms (``forms``: which
+        of the identical forms to evaluate, a bit set; None: all)."""
+        enc = self._enclosure(lower, upper, forms)
         v = enc.values[0]
         if self.sense == "max":
-            return am.float_up(v), enc.scores
+            return am.float_up(v), enc.scores, enc.useful
         if self.sense == "min":
-            return -am.float_down(v), enc.scores
-        return max(am.float_up(v), -am.float_down(v)), enc.scores
+            return -am.float_down(v), enc.scores, enc.useful
+        return max(am.float_up(v), -am.float_down(v)), enc.scores, enc.useful
 
     def values(self, points: np.ndarray) -> np.ndarray:
         """Float objective at points."""
@@ -114,17 +118,25 @@ class NormObjective:
         self._enclosure = vector_enclosure(tuple(exprs), symbols, affine, forms)
         self._float = _FloatForms(tuple(exprs), symbols, forms)
 
-    def enclose(self, lower: Sequence[float], upper: Sequence[float]) -> tuple[float, Scores]:
-        """Rigorous upper bound of the norm over the box, and split scores."""
-        enc = self._enclosure(lower, upper)
+    def enclose(
+        self, lower: Sequence[float], upper: Sequence[float], forms: int | None = None
+    ) -> Enclosed:
+        """Rigorous upper bound of the norm over the box, split scores, useful forms."""
+        key = ("norm", tuple(lower), tuple(upper), forms)
+        return self._enclosure.memo(key, lambda: self._enclose(lower, upper, forms))
+
+    def _enclose(
+        self, lower: Sequence[float], upper: Sequence[float], forms: int | None
+    ) -> Enclosed:
+        enc = self._enclosure(lower, upper, forms)
         if not am.finite_all(list(enc.values)):
-            return math.inf, enc.scores
+            return math.inf, enc.scores, enc.useful
         best = am.float_up(_euclidean(enc.values))
         if enc.forms:
             total = aff.add(*[aff.square(f) for f in enc.forms])
             if total.is_finite():
                 best = min(best, am.float_up(am.nonnegative(total.rng).sqrt()))
-        return best, enc.scores
+        return best, enc.scores, enc.useful
 
     def values(self, points: np.ndarray) -> np.ndarray:
         """Float norm at points."""
@@ -166,15 +178,23 @@ class SpectralObjective:
         n, m = self.shape
         return [list(flat[i * m : (i + 1) * m]) for i in range(n)]
 
-    def enclose(self, lower: Sequence[float], upper: Sequence[float]) -> tuple[float, Scores]:
-        """Rigorous upper bound of the spectral norm over the box, and split scores."""
-        enc = self._enclosure(lower, upper)
+    def enclose(
+        self, lower: Sequence[float], upper: Sequence[float], forms: int | None = None
+    ) -> Enclosed:
+        """Rigorous upper bound of the spectral norm over the box, scores, useful forms."""
+        key = ("spectral", self.shape, tuple(lower), tuple(upper), forms)
+        return self._enclosure.memo(key, lambda: self._enclose(lower, upper, forms))
+
+    def _enclose(
+        self, lower: Sequence[float], upper: Sequence[float], forms: int | None
+    ) -> Enclosed:
+        enc = self._enclosure(lower, upper, forms)
         if not am.finite_all(list(enc.values)):
-            return math.inf, enc.scores
+            return math.inf, enc.scores, enc.useful
         best = am.float_up(_nonnegative_norm(_magnitudes(self._rows(enc.values))))
         if enc.forms:
             best = min(best, _affine_spectral_bound(self._rows(enc.forms)))
-        return best, enc.scores
+        return best, enc.scores, enc.useful
 
     def values(self, points: np.ndarray) -> np.ndarray:
         """Float spectral norm at points (NaN where an entry is undefined)."""

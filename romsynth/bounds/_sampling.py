@@ -62,10 +62,20 @@ def candidate_points(box: Box, n_samples: int, rng: np.random.Generator) -> np.n
 
 
 def sample(
-    values: PointValues, mask: PointMask, box: Box, n_samples: int, rng: np.random.Generator
+    values: PointValues,
+    mask: PointMask,
+    box: Box,
+    n_samples: int,
+    rng: np.random.Generator,
+    extra: np.ndarray | None = None,
 ) -> tuple[Incumbent, np.ndarray, np.ndarray]:
-    """Evaluate the candidate points; return the incumbent and the valid points by value."""
+    """Evaluate the candidate points (and ``extra`` ones, e.g. inside an ellipsoid).
+
+    Returns the incumbent and the valid points sorted by decreasing value.
+    """
     points = candidate_points(box, n_samples, rng)
+    if extra is not None and len(extra):
+        points = np.vstack([points, extra])
     vals = values(points)
     ok = mask(points) & np.isfinite(vals)
     incumbent = Incumbent()
@@ -78,12 +88,18 @@ def sample(
 def refine(
     values: PointValues,
     mask: PointMask,
-    constraint: Callable[[np.ndarray], float] | None,
+    constraint: Callable[[np.ndarray], np.ndarray] | None,
     box: Box,
     starts: np.ndarray,
     incumbent: Incumbent,
+    repair: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> None:
-    """Locally maximise from each start (L-BFGS-B, or SLSQP under a region constraint)."""
+    """Locally maximise from each start (L-BFGS-B, or SLSQP under region constraints).
+
+    ``constraint`` returns the region slacks (each ``>= 0`` inside) at a point; ``repair``
+    pulls an answer that ends slightly outside back in (the point offered is then the
+    repaired one, still tested by ``mask``).
+    """
     if box.dim == 0 or len(starts) == 0:
         return
     lo = np.array(box.lower)
@@ -98,15 +114,25 @@ def refine(
         result = _minimise(negative, start, bounds, constraint)
         if result is None:
             continue
-        x = np.clip(result, lo, hi)[None, :]
-        incumbent.offer(x, values(x), mask(x))
+        x = np.clip(result, lo, hi)
+        if repair is not None:
+            x = np.clip(repair(x), lo, hi)
+        x = x[None, :]
+        ok = mask(x)
+        if not ok[0]:
+            # an optimiser ends on the region boundary, often a rounding step outside: offer
+            # points of the segment back to the start, up to 2**-40 of its length from x
+            t = 1.0 - 2.0 ** -np.arange(1, 41)
+            x = np.clip(start + t[:, None] * (x[0] - start), lo, hi)
+            ok = mask(x)
+        incumbent.offer(x, values(x), ok)
 
 
 def _minimise(
     fun: Callable[[np.ndarray], float],
     start: np.ndarray,
     bounds: list[tuple[float, float]],
-    constraint: Callable[[np.ndarray], float] | None,
+    constraint: Callable[[np.ndarray], np.ndarray] | None,
 ) -> np.ndarray | None:
     try:
         with np.errstate(all="ignore"):

@@ -12,6 +12,7 @@ of its binary value. Nothing is ever parsed from a string.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -79,6 +80,51 @@ _UNARY: dict[type, tuple[Callable[[arb], arb], Callable[[arb], arb] | None]] = {
     sympy.erfc: (am.erfc, lambda x: -_TWO_OVER_SQRT_PI * am.exp(-am.int_pow(x, 2))),
 }
 
+
+def _sq(x: arb) -> arb:
+    return am.int_pow(x, 2)
+
+
+# Second derivative (ball function) and, where it has a closed form, the point t in [a, b]
+# where f'(t) equals a given slope (floats; any t is sound, the right one is tight).
+# Used by the secant linearisation of affine arithmetic where f'' has a sign.
+Tangent = Callable[[float, float, float], float]
+_CURVATURE: dict[type, tuple[Callable[[arb], arb], Tangent | None]] = {
+    sympy.sin: (_neg(am.sin), None),
+    sympy.cos: (_neg(am.cos), None),
+    sympy.tan: (lambda x: 2 * am.tan(x) * _one_plus_square(am.tan(x)), None),
+    sympy.exp: (am.exp, lambda s, a, b: math.log(s)),
+    sympy.log: (lambda x: -am.int_pow(x, -2), lambda s, a, b: 1 / s),
+    sympy.sinh: (am.sinh, lambda s, a, b: math.copysign(math.acosh(max(s, 1.0)), a + b)),
+    sympy.cosh: (am.cosh, lambda s, a, b: math.asinh(s)),
+    sympy.tanh: (
+        lambda x: -2 * am.tanh(x) * _one_minus_square(am.tanh(x)),
+        lambda s, a, b: math.copysign(math.atanh(math.sqrt(max(1 - s, 0.0))), a + b),
+    ),
+    sympy.atan: (
+        lambda x: -2 * x * am.int_pow(_one_plus_square(x), -2),
+        lambda s, a, b: math.copysign(math.sqrt(max(1 / s - 1, 0.0)), a + b),
+    ),
+    sympy.asin: (lambda x: x * am.rational_pow(_one_minus_square(x), -3, 2), None),
+    sympy.acos: (lambda x: -x * am.rational_pow(_one_minus_square(x), -3, 2), None),
+    sympy.asinh: (lambda x: -x * am.rational_pow(_one_plus_square(x), -3, 2), None),
+    sympy.acosh: (lambda x: -x * am.rational_pow(_sq(x) - 1, -3, 2), None),
+    sympy.atanh: (lambda x: 2 * x * am.int_pow(_one_minus_square(x), -2), None),
+    sympy.erf: (lambda x: -2 * x * _TWO_OVER_SQRT_PI * am.exp(-_sq(x)), None),
+    sympy.erfc: (lambda x: 2 * x * _TWO_OVER_SQRT_PI * am.exp(-_sq(x)), None),
+}
+
+
+def _power_tangent(e: float) -> Callable[[float, float, float], float]:
+    """``t`` with ``e t**(e - 1) = s`` on the side of zero where ``[a, b]`` lies."""
+
+    def tangent(s: float, a: float, b: float) -> float:
+        root = abs(s / e) ** (1 / (e - 1))
+        return root if a + b > 0 else -root
+
+    return tangent
+
+
 _NARY: dict[type, tuple[BallFn, AffineFn]] = {
     sympy.Add: (am.add, aff.add),
     sympy.Mul: (am.mul, aff.mul),
@@ -118,8 +164,19 @@ def number_ball(value: sympy.Expr) -> arb:
     return factory()
 
 
-def _unary_affine(f: Callable[[arb], arb], df: Callable[[arb], arb] | None) -> AffineFn:
-    return functools.partial(aff.unary, f, df)
+def _unary_affine(
+    f: Callable[[arb], arb],
+    df: Callable[[arb], arb] | None,
+    d2f: Callable[[arb], arb] | None = None,
+    tangent: Callable[[float, float, float], float] | None = None,
+) -> AffineFn:
+    return functools.partial(aff.unary, f, df, d2f=d2f, tangent=tangent)
+
+
+def _affine_of(func: type) -> AffineFn:
+    f, df = _UNARY[func]
+    d2f, tangent = _CURVATURE.get(func, (None, None))
+    return _unary_affine(f, df, d2f, tangent)
 
 
 def _collapse(ball_fn: BallFn) -> AffineFn:
@@ -135,7 +192,14 @@ def _int_pow_ops(n: int) -> tuple[BallFn, AffineFn]:
     ball = functools.partial(am.int_pow, n=n)
     if n == 2:
         return ball, aff.square
-    return ball, _unary_affine(ball, lambda x: n * am.int_pow(x, n - 1))
+    if n in (0, 1):
+        return ball, _unary_affine(ball, lambda x: n * am.int_pow(x, n - 1))
+    return ball, _unary_affine(
+        ball,
+        lambda x: n * am.int_pow(x, n - 1),
+        lambda x: n * (n - 1) * am.int_pow(x, n - 2),
+        _power_tangent(float(n)),
+    )
 
 
 def _rational_pow_ops(p: int, q: int, clip: bool) -> tuple[BallFn, AffineFn]:
@@ -148,7 +212,14 @@ def _rational_pow_ops(p: int, q: int, clip: bool) -> tuple[BallFn, AffineFn]:
     def slope(x: arb) -> arb:
         return arb(p) / arb(q) * am.rational_pow(prepare(x), p - q, q)
 
-    return ball, _unary_affine(ball, slope)
+    def curvature(x: arb) -> arb:
+        # with the clip the function is max(x, 0)**(p/q): its curvature is that of the
+        # power only where x >= 0, so a span reaching below zero gets no secant form
+        if clip and not x.lower() >= 0:
+            return am.nan()
+        return arb(p) * arb(p - q) / arb(q * q) * am.rational_pow(x, p - 2 * q, q)
+
+    return ball, _unary_affine(ball, slope, curvature, _power_tangent(p / q))
 
 
 class _Builder:
@@ -219,8 +290,7 @@ class _Builder:
         if func is sympy.Abs:
             return self.emit((am.abs_, aff.abs_), args, True)
         if func in _UNARY:
-            f, df = _UNARY[func]
-            return self.emit((f, _unary_affine(f, df)), args, func in _NONNEG_RESULT)
+            return self.emit((_UNARY[func][0], _affine_of(func)), args, func in _NONNEG_RESULT)
         if func is sympy.atan2:
             return self.emit((am.atan2, _collapse(am.atan2)), args, False)
         flags = [self.nonneg[a] for a in args]
@@ -255,8 +325,8 @@ class _Builder:
             p, q = int(exponent.p), int(exponent.q)
             return self.emit(_rational_pow_ops(p, q, clip=nonneg), (base,), True)
         # General power b**e = exp(e log b), defined here for b > 0 only.
-        log_ops = (am.log, _unary_affine(*_UNARY[sympy.log]))
-        exp_ops = (am.exp, _unary_affine(*_UNARY[sympy.exp]))
+        log_ops = (am.log, _affine_of(sympy.log))
+        exp_ops = (am.exp, _affine_of(sympy.exp))
         log_base = self.emit(log_ops, (base,), False)
         product = self.emit(_NARY[sympy.Mul], (self.build(exponent), log_base), False)
         return self.emit(exp_ops, (product,), True)
@@ -283,25 +353,49 @@ class IntervalProgram:
     ops: tuple[Op, ...]
     outputs: tuple[int, ...]
 
-    def __call__(self, inputs: Sequence[arb]) -> list[arb]:
-        """Evaluate on input balls (natural ball arithmetic); outputs enclose the ranges."""
+    def __call__(self, inputs: Sequence[arb], ops: Sequence[Op] | None = None) -> list[arb | None]:
+        """Evaluate on input balls (natural ball arithmetic); outputs enclose the ranges.
+
+        ``ops`` restricts the evaluation to a subset of the operations (those that some
+        outputs need, :meth:`ops_for`); the other outputs are then None.
+        """
         regs = list(self.template)
         regs[: self.n_inputs] = inputs
-        for dest, fn, _, args in self.ops:
+        for dest, fn, _, args in self.ops if ops is None else ops:
             regs[dest] = fn(*[regs[a] for a in args])
         return [regs[o] for o in self.outputs]
 
-    def affine(self, lower: Sequence[float], upper: Sequence[float]) -> list[Affine]:
-        """Evaluate in affine arithmetic over the box ``[lower, upper]``."""
+    def affine(
+        self, lower: Sequence[float], upper: Sequence[float], ops: Sequence[Op] | None = None
+    ) -> list[Affine | None]:
+        """Evaluate in affine arithmetic over the box ``[lower, upper]`` (``ops``: as above)."""
         d = self.n_inputs
-        zeros = (_ZERO,) * d
-        regs: list[Affine | None] = [
-            None if c is None else Affine(c, zeros, _ZERO, c) for c in self.template
-        ]
+        regs = list(self._constant_forms())
         regs[:d] = Affine.inputs(lower, upper)
-        for dest, _, fn, args in self.ops:
+        for dest, _, fn, args in self.ops if ops is None else ops:
             regs[dest] = fn(*[regs[a] for a in args])
         return [regs[o] for o in self.outputs]
+
+    def _constant_forms(self) -> tuple[Affine | None, ...]:
+        """The folded constants as affine forms (built once; forms are never mutated
+        after construction, so they are shared between evaluations)."""
+        cached = self.__dict__.get("_constants")
+        if cached is None:
+            d = self.n_inputs
+            cached = tuple(None if c is None else Affine.constant(c, d) for c in self.template)
+            object.__setattr__(self, "_constants", cached)
+        return cached
+
+    def ops_for(self, outputs: Sequence[int]) -> tuple[Op, ...]:
+        """The operations (in program order) that the given outputs depend on."""
+        needed = {self.outputs[k] for k in outputs}
+        keep = [False] * len(self.ops)
+        for k in range(len(self.ops) - 1, -1, -1):
+            dest, _, _, args = self.ops[k]
+            if dest in needed:
+                keep[k] = True
+                needed.update(args)
+        return tuple(op for op, flag in zip(self.ops, keep, strict=True) if flag)
 
 
 def compile_interval(

@@ -12,7 +12,7 @@ Two modes, both sound:
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import sympy
@@ -21,6 +21,12 @@ from flint import arb
 from romsynth.bounds import _arbmath as am
 from romsynth.bounds.affine import Affine
 from romsynth.bounds.compiler import IntervalProgram, compile_interval
+
+# entries remembered per compiled enclosure (boxes and what was computed on them)
+_MEMO_LIMIT = 200_000
+# a form whose enclosure is within this many merged widths of the tightest one counts as
+# useful on a box (is evaluated again on its sub-boxes)
+_SLACK = 1.0
 
 __all__ = [
     "BoxEnclosure",
@@ -45,11 +51,17 @@ class BoxEnclosure:
     scores : tuple[float, ...] | None
         Split heuristic per coordinate: ``sum_j |c_ji|``, the sensitivity of the outputs
         to each coordinate over its half-width (affine mode only; approximate floats).
+    useful : int | None
+        With alternatives: bit ``f`` is set for every form ``f`` (0 the main one) that was
+        evaluated and either gave the tightest end or radius of some output, or was not
+        finite on this box (it may become finite on a smaller one). A hint for the
+        sub-boxes (see :meth:`VectorEnclosure.__call__`); None without alternatives.
     """
 
     values: tuple[arb, ...]
     forms: tuple[Affine, ...] | None
     scores: tuple[float, ...] | None
+    useful: int | None = None
 
 
 class InconsistentAlternativesError(ValueError):
@@ -101,22 +113,76 @@ class VectorEnclosure:
                     f"got {len(form)}"
                 )
         self.n_forms = 1 + len(alternatives)
+        self.all_forms = (1 << self.n_forms) - 1
         flat = list(exprs) + [e for form in alternatives for e in form]
         self.program: IntervalProgram = compile_interval(flat, symbols)
+        self._ops: dict[int, tuple] = {}
+        self._memo: dict[tuple, object] = {}
 
-    def __call__(self, lower: Sequence[float], upper: Sequence[float]) -> BoxEnclosure:
-        """Enclose every expression over the box ``[lower, upper]``."""
+    def memo(self, key: tuple, compute: Callable[[], object]) -> object:
+        """``compute()``, remembered under ``key`` (a box and what was computed on it).
+
+        Enclosures are deterministic functions of the box, so a search that visits a box
+        again (``certify`` bounds the same objective over shrinking regions, and the first
+        levels of every search coincide) reuses the work. At most ``_MEMO_LIMIT`` entries
+        are kept (the oldest half is dropped beyond).
+        """
+        try:
+            return self._memo[key]
+        except KeyError:
+            pass
+        value = compute()
+        if len(self._memo) >= _MEMO_LIMIT:
+            for old in list(self._memo)[: _MEMO_LIMIT // 2]:
+                del self._memo[old]
+        self._memo[key] = value
+        return value
+
+    def _ops_for(self, forms: int) -> tuple | None:
+        """Operations needed by the forms in the bit set ``forms`` (None: all of them)."""
+        if forms == self.all_forms:
+            return None
+        ops = self._ops.get(forms)
+        if ops is None:
+            outputs = [
+                f * self.k + i for f in range(self.n_forms) if forms >> f & 1 for i in range(self.k)
+            ]
+            ops = self._ops[forms] = self.program.ops_for(outputs)
+        return ops
+
+    def __call__(
+        self, lower: Sequence[float], upper: Sequence[float], forms: int | None = None
+    ) -> BoxEnclosure:
+        """Enclose every expression over the box ``[lower, upper]``.
+
+        ``forms`` (a bit set, bit 0 the main form) evaluates only some of the identical
+        forms, e.g. the ``useful`` ones of an enclosing box: any subset gives a valid
+        enclosure (an intersection of fewer enclosures of the same function), only maybe
+        a wider one. None (default) evaluates every form.
+        """
+        chosen = self.all_forms if forms is None else (forms & self.all_forms) or self.all_forms
+        key = ("enclosure", tuple(lower), tuple(upper), chosen)
+        return self.memo(key, lambda: self._enclose(lower, upper, chosen))  # type: ignore[return-value]
+
+    def _enclose(self, lower: Sequence[float], upper: Sequence[float], chosen: int) -> BoxEnclosure:
+        ops = self._ops_for(chosen)
         if not self.affine:
             balls = [am.ball(a, b) for a, b in zip(lower, upper, strict=True)]
-            values = self.program(balls)
-            if self.n_forms > 1:
-                values = [merge_balls(values[i :: self.k]) for i in range(self.k)]
-            return BoxEnclosure(tuple(values), None, None)
-        forms = self.program.affine(lower, upper)
-        if self.n_forms > 1:
-            forms = [merge_forms(forms[i :: self.k]) for i in range(self.k)]
-        forms = tuple(forms)
-        return BoxEnclosure(tuple(f.rng for f in forms), forms, _scores(forms, self.d))
+            values = [am.nan() if v is None else v for v in self.program(balls, ops)]
+            if self.n_forms == 1:
+                return BoxEnclosure(tuple(values), None, None)
+            groups = [values[i :: self.k] for i in range(self.k)]
+            useful = _useful_balls(groups, chosen)
+            return BoxEnclosure(tuple(merge_balls(g) for g in groups), None, None, useful)
+        raw = self.program.affine(lower, upper, ops)
+        if self.n_forms == 1:
+            forms_ = tuple(raw)
+            return BoxEnclosure(tuple(f.rng for f in forms_), forms_, _scores(forms_, self.d))
+        nan = Affine.nan(self.d)
+        groups = [[nan if f is None else f for f in raw[i :: self.k]] for i in range(self.k)]
+        useful = _useful_forms(groups, chosen)
+        merged = tuple(merge_forms(g) for g in groups)
+        return BoxEnclosure(tuple(f.rng for f in merged), merged, _scores(merged, self.d), useful)
 
 
 def merge_balls(candidates: Sequence[arb]) -> arb:
@@ -155,6 +221,47 @@ def merge_forms(candidates: Sequence[Affine]) -> Affine:
     rng = merge_balls([c.rng for c in finite])
     best = min(finite, key=lambda c: am.float_up(c.radius()))
     return Affine(best.c0, best.coefs, best.err, rng).tightened()
+
+
+def _useful_balls(groups: Sequence[Sequence[arb]], chosen: int) -> int:
+    """Forms (bits) that are competitive for some output, or not finite (see BoxEnclosure).
+
+    Competitive: an end within ``_SLACK`` times the merged width of the tightest end.
+    """
+    useful = 0
+    for group in groups:
+        lows, highs, finite = {}, {}, []
+        for f, ball in enumerate(group):
+            if not chosen >> f & 1:
+                continue
+            if not ball.is_finite():
+                useful |= 1 << f
+                continue
+            finite.append(f)
+            lows[f], highs[f] = am.float_down(ball), am.float_up(ball)
+        if not finite:
+            continue
+        best_low, best_high = max(lows.values()), min(highs.values())
+        margin = _SLACK * max(best_high - best_low, 0.0)
+        for f in finite:
+            if lows[f] >= best_low - margin or highs[f] <= best_high + margin:
+                useful |= 1 << f
+    return useful
+
+
+def _useful_forms(groups: Sequence[Sequence[Affine]], chosen: int) -> int:
+    """As :func:`_useful_balls`, also counting forms of competitive radius."""
+    useful = _useful_balls([[f.rng for f in group] for group in groups], chosen)
+    for group in groups:
+        radii = {
+            f: am.float_up(form.radius())
+            for f, form in enumerate(group)
+            if chosen >> f & 1 and form.is_finite()
+        }
+        if radii:
+            best = min(radii.values())
+            useful |= sum(1 << f for f, r in radii.items() if r <= (1 + _SLACK) * best)
+    return useful
 
 
 def _scores(forms: Sequence[Affine], d: int) -> tuple[float, ...] | None:

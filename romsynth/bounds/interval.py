@@ -20,6 +20,22 @@ minimum width, or when the budget runs out while such a box remains, the status 
 The optional ``region=(g, c)`` restricts every bound to ``{x in box : g(x) >= -c}``, e.g. the
 relevant region ``Y_c = {y in Y : h(y) >= -c}`` (certification.md, section 2). Sub-boxes on
 which ``g < -c`` is proved are discarded; sub-boxes straddling the boundary are kept whole.
+``regions=[(g1, c1), (g2, c2), ...]`` intersects several such constraints (``region=`` and
+``regions=`` may be combined): a sub-box is discarded as soon as one constraint is proved
+to fail on all of it, and counts as inside once every one is proved to hold.
+
+Ellipsoids (``ellipsoid=``)
+---------------------------
+``ellipsoid=(symbols, P, beta)`` (or an :class:`romsynth.bounds.ellipsoid.Ellipsoid`) adds
+coordinates ``z = symbols`` ranging over ``Omega = {z : z' P z <= beta}`` itself, not over the
+box around it (certification.md, section 4: ``sup`` over ``Y_c`` and ``Omega_beta``). The
+search runs in coordinates ``u`` with ``z = M u``, ``M`` an exact rational matrix close to
+``sqrt(beta) L^-T`` (``P = L L'``) for which ``M' P M - beta I > 0`` is proved in exact rational
+arithmetic, so the unit ball's image contains ``Omega`` (:mod:`romsynth.bounds.ellipsoid`);
+sub-boxes that miss the unit ball are discarded and the others are cut down to it. The
+ellipsoid's symbols may be box symbols too (then their box sides also constrain them) or
+not (then the domain is the box times ``Omega``). The witness lists the box symbols, then
+the ellipsoid symbols that are not box symbols, in the caller's coordinates.
 
 Equivalent forms (``alternatives=``)
 ------------------------------------
@@ -63,9 +79,11 @@ from typing import Literal
 
 import sympy
 
+from romsynth.bounds._domain import Domain
 from romsynth.bounds._objectives import NormObjective, ScalarObjective, SpectralObjective
-from romsynth.bounds._search import Objective, Region, SearchResult, Settings, maximise
+from romsynth.bounds._search import Objective, SearchResult, Settings, maximise
 from romsynth.bounds.box import Box
+from romsynth.bounds.ellipsoid import Ellipsoid
 from romsynth.bounds.enclosure import InconsistentAlternativesError
 
 __all__ = [
@@ -83,6 +101,7 @@ __all__ = [
 Status = Literal["bounded", "could_not_bound"]
 Label = Literal["interval", "sampled"]
 RegionSpec = tuple[sympy.Expr, float | sympy.Expr] | None
+EllipsoidSpec = Ellipsoid | tuple[Sequence[sympy.Symbol], object, object] | None
 
 DEFAULT_MAX_BOXES = 20000
 DEFAULT_TIME_LIMIT = 10.0
@@ -106,6 +125,12 @@ class SearchOptions:
         Local optimisations started from the best samples.
     affine : bool
         Use affine arithmetic (intersected with ball arithmetic) rather than plain balls.
+    prune_forms : bool
+        With ``alternatives``: on the sub-boxes of a box, skip the forms that were finite
+        there but not competitive (no end of any output within one merged width of the
+        tightest), evaluating every form again every few levels. Any subset of identical
+        forms gives a rigorous enclosure, so this only trades a little tightness per box
+        (about 1-2 % on certify's filter Jacobians) for time (about 20 %).
     """
 
     abs_tol: float = 1e-9
@@ -113,6 +138,7 @@ class SearchOptions:
     n_samples: int = 2000
     n_starts: int = 4
     affine: bool = True
+    prune_forms: bool = False
 
 
 @dataclass(frozen=True)
@@ -228,13 +254,35 @@ def _as_expr(value: object) -> sympy.Expr:
     return sympy.Integer(value) if isinstance(value, int) else sympy.Float(value)
 
 
-def _check_symbols(exprs: Sequence[sympy.Expr], box: Box) -> None:
-    known = set(box.symbols)
+def _free_symbols(expr: sympy.Basic) -> set[sympy.Symbol]:
+    """``expr.free_symbols``, walking shared sub-expressions once (sympy walks the tree, which
+    for a filter's Jacobian is millions of nodes where the graph has a few hundred)."""
+    seen: set[sympy.Basic] = set()
+    found: set[sympy.Symbol] = set()
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        if node in seen:
+            continue
+        seen.add(node)
+        if isinstance(node, sympy.Symbol):
+            found.add(node)
+        elif node.args:
+            if isinstance(node, sympy.Derivative | sympy.Integral | sympy.Subs | sympy.Lambda):
+                found |= node.free_symbols  # bound variables: let sympy decide
+            else:
+                stack.extend(node.args)
+    return found
+
+
+def _check_symbols(exprs: Sequence[sympy.Expr], box: Box | Domain) -> None:
+    known = set(box.allowed) if isinstance(box, Domain) else set(box.symbols)
+    where = "the box or the ellipsoid" if isinstance(box, Domain) else "the box"
     for e in exprs:
-        extra = e.free_symbols - known
+        extra = _free_symbols(e) - known
         if extra:
             names = ", ".join(sorted(f"{s} ({s.assumptions0})" for s in extra))
-            raise ValueError(f"free symbols not in the box: {names}")
+            raise ValueError(f"free symbols not in {where}: {names}")
 
 
 def _as_vector(exprs: object) -> list[sympy.Expr]:
@@ -262,7 +310,9 @@ def _as_matrix(matrix: object) -> sympy.ImmutableMatrix:
     return sympy.ImmutableMatrix(len(rows), len(rows[0]), [e for r in rows for e in r])
 
 
-def _scalar_alternatives(alternatives: Sequence[object], box: Box) -> tuple[sympy.Expr, ...]:
+def _scalar_alternatives(
+    alternatives: Sequence[object], box: Box | Domain
+) -> tuple[sympy.Expr, ...]:
     if isinstance(alternatives, str | sympy.Basic) or not isinstance(alternatives, Sequence):
         raise TypeError("alternatives must be a sequence of expressions")
     forms = tuple(_as_expr(e) for e in alternatives)
@@ -271,7 +321,7 @@ def _scalar_alternatives(alternatives: Sequence[object], box: Box) -> tuple[symp
 
 
 def _vector_alternatives(
-    alternatives: Sequence[object], length: int, box: Box
+    alternatives: Sequence[object], length: int, box: Box | Domain
 ) -> tuple[tuple[sympy.Expr, ...], ...]:
     if isinstance(alternatives, str | sympy.Basic) or not isinstance(alternatives, Sequence):
         raise TypeError("alternatives must be a sequence of vectors")
@@ -287,7 +337,7 @@ def _vector_alternatives(
 
 
 def _matrix_alternatives(
-    alternatives: Sequence[object], shape: tuple[int, int], box: Box
+    alternatives: Sequence[object], shape: tuple[int, int], box: Box | Domain
 ) -> tuple[sympy.ImmutableMatrix, ...]:
     if isinstance(alternatives, str | sympy.Basic) or not isinstance(alternatives, Sequence):
         raise TypeError("alternatives must be a sequence of matrices")
@@ -318,16 +368,8 @@ def _settings(
         n_starts=opts.n_starts,
         seed=seed,
         affine=opts.affine,
+        prune_forms=opts.prune_forms,
     )
-
-
-def _region(region: RegionSpec, box: Box, affine: bool) -> Region | None:
-    if region is None:
-        return None
-    g, c = region
-    g = _as_expr(g)
-    _check_symbols([g], box)
-    return Region(g, c, box.symbols, affine)
 
 
 def _default_name(prefix: str, expr: object) -> str:
@@ -385,10 +427,23 @@ def _extremum(quantity: str, sense: Literal["sup", "inf"], res: SearchResult) ->
     )
 
 
-def _run(objective: Objective, box: Box, region: RegionSpec, settings: Settings) -> SearchResult:
+def _domain(
+    box: Box,
+    region: RegionSpec,
+    regions: Sequence[RegionSpec],
+    ellipsoid: Ellipsoid | tuple | None,
+) -> Domain:
+    dom = Domain.build(box, region, regions, ellipsoid)
+    _check_symbols([_as_expr(g) for g, _ in dom.specs], dom)
+    return dom
+
+
+def _run(objective: Objective, dom: Domain, settings: Settings) -> SearchResult:
     start = time.perf_counter()
-    res = maximise(objective, box, _region(region, box, settings.affine), settings)
-    res = dataclasses.replace(res, elapsed=time.perf_counter() - start)
+    res = maximise(objective, dom.box, dom.regions(settings.affine), settings)
+    res = dataclasses.replace(
+        res, elapsed=time.perf_counter() - start, witness=dom.witness(res.witness)
+    )
     if res.region_empty:  # a float sample "inside" a proved-empty region is rounding noise
         res = dataclasses.replace(res, lower=None, witness=(), converged=True)
     return res
@@ -403,6 +458,8 @@ def sup_abs(
     *,
     quantity: str | None = None,
     region: RegionSpec = None,
+    regions: Sequence[RegionSpec] = (),
+    ellipsoid: EllipsoidSpec = None,
     max_boxes: int = DEFAULT_MAX_BOXES,
     time_limit: float = DEFAULT_TIME_LIMIT,
     rel_tol: float = DEFAULT_REL_TOL,
@@ -422,6 +479,10 @@ def sup_abs(
         Name recorded in the result.
     region : (sympy.Expr, float), optional
         ``(g, c)``: only points with ``g(x) >= -c`` count.
+    regions : sequence of (sympy.Expr, float), optional
+        More such constraints; the domain is the box intersected with all of them.
+    ellipsoid : (symbols, P, beta) or Ellipsoid, optional
+        Coordinates ranging over ``{z : z' P z <= beta}`` (module docstring, "Ellipsoids").
     max_boxes, time_limit, rel_tol : int, float, float
         Budgets and the target relative gap between the rigorous and the sampled value.
     seed : int
@@ -439,13 +500,18 @@ def sup_abs(
     Bound
     """
     expr = _as_expr(expr)
-    _check_symbols([expr], box)
-    forms = _scalar_alternatives(alternatives, box)
+    dom = _domain(box, region, regions, ellipsoid)
+    _check_symbols([expr], dom)
+    forms = _scalar_alternatives(alternatives, dom)
     settings = _settings(max_boxes, time_limit, rel_tol, seed, options)
-    objective = ScalarObjective(expr, box.symbols, "abs", settings.affine, forms)
-    return _bound(
-        quantity or _default_name("sup_abs", expr), _run(objective, box, region, settings)
+    objective = ScalarObjective(
+        dom.substitute(expr),
+        dom.box.symbols,
+        "abs",
+        settings.affine,
+        tuple(dom.substitute(f) for f in forms),
     )
+    return _bound(quantity or _default_name("sup_abs", expr), _run(objective, dom, settings))
 
 
 def sup_norm(
@@ -454,6 +520,8 @@ def sup_norm(
     *,
     quantity: str | None = None,
     region: RegionSpec = None,
+    regions: Sequence[RegionSpec] = (),
+    ellipsoid: EllipsoidSpec = None,
     max_boxes: int = DEFAULT_MAX_BOXES,
     time_limit: float = DEFAULT_TIME_LIMIT,
     rel_tol: float = DEFAULT_REL_TOL,
@@ -475,13 +543,17 @@ def sup_norm(
     Bound
     """
     exprs = _as_vector(vector_exprs)
-    _check_symbols(exprs, box)
-    forms = _vector_alternatives(alternatives, len(exprs), box)
+    dom = _domain(box, region, regions, ellipsoid)
+    _check_symbols(exprs, dom)
+    forms = _vector_alternatives(alternatives, len(exprs), dom)
     settings = _settings(max_boxes, time_limit, rel_tol, seed, options)
-    objective = NormObjective(exprs, box.symbols, settings.affine, forms)
-    return _bound(
-        quantity or _default_name("sup_norm", exprs), _run(objective, box, region, settings)
+    objective = NormObjective(
+        [dom.substitute(e) for e in exprs],
+        dom.box.symbols,
+        settings.affine,
+        tuple(tuple(dom.substitute(e) for e in form) for form in forms),
     )
+    return _bound(quantity or _default_name("sup_norm", exprs), _run(objective, dom, settings))
 
 
 def sup_spectral_norm(
@@ -490,6 +562,8 @@ def sup_spectral_norm(
     *,
     quantity: str | None = None,
     region: RegionSpec = None,
+    regions: Sequence[RegionSpec] = (),
+    ellipsoid: EllipsoidSpec = None,
     max_boxes: int = DEFAULT_MAX_BOXES,
     time_limit: float = DEFAULT_TIME_LIMIT,
     rel_tol: float = DEFAULT_REL_TOL,
@@ -514,34 +588,41 @@ def sup_spectral_norm(
     Bound
     """
     matrix = _as_matrix(matrix_exprs)
-    _check_symbols(list(matrix), box)
-    forms = _matrix_alternatives(alternatives, matrix.shape, box)
+    dom = _domain(box, region, regions, ellipsoid)
+    _check_symbols(list(matrix), dom)
+    forms = _matrix_alternatives(alternatives, matrix.shape, dom)
     settings = _settings(max_boxes, time_limit, rel_tol, seed, options)
-    objective = SpectralObjective(matrix, box.symbols, settings.affine, forms)
+    objective = SpectralObjective(
+        dom.substitute(matrix),
+        dom.box.symbols,
+        settings.affine,
+        tuple(dom.substitute(form) for form in forms),
+    )
     return _bound(
         quantity or _default_name("sup_spectral_norm", matrix.tolist()),
-        _run(objective, box, region, settings),
+        _run(objective, dom, settings),
     )
 
 
 def _extreme(
     expr: object,
-    box: Box,
+    dom: Domain,
     sense: Literal["sup", "inf"],
     quantity: str | None,
-    region: RegionSpec,
     settings: Settings,
     alternatives: Sequence[object],
 ) -> Extremum:
     expr = _as_expr(expr)
-    _check_symbols([expr], box)
-    forms = _scalar_alternatives(alternatives, box)
+    _check_symbols([expr], dom)
+    forms = _scalar_alternatives(alternatives, dom)
     objective = ScalarObjective(
-        expr, box.symbols, "max" if sense == "sup" else "min", settings.affine, forms
+        dom.substitute(expr),
+        dom.box.symbols,
+        "max" if sense == "sup" else "min",
+        settings.affine,
+        tuple(dom.substitute(f) for f in forms),
     )
-    return _extremum(
-        quantity or _default_name(sense, expr), sense, _run(objective, box, region, settings)
-    )
+    return _extremum(quantity or _default_name(sense, expr), sense, _run(objective, dom, settings))
 
 
 def sup(
@@ -550,6 +631,8 @@ def sup(
     *,
     quantity: str | None = None,
     region: RegionSpec = None,
+    regions: Sequence[RegionSpec] = (),
+    ellipsoid: EllipsoidSpec = None,
     max_boxes: int = DEFAULT_MAX_BOXES,
     time_limit: float = DEFAULT_TIME_LIMIT,
     rel_tol: float = DEFAULT_REL_TOL,
@@ -568,7 +651,8 @@ def sup(
         With ``sense == "sup"``.
     """
     settings = _settings(max_boxes, time_limit, rel_tol, seed, options)
-    return _extreme(expr, box, "sup", quantity, region, settings, alternatives)
+    dom = _domain(box, region, regions, ellipsoid)
+    return _extreme(expr, dom, "sup", quantity, settings, alternatives)
 
 
 def inf(
@@ -577,6 +661,8 @@ def inf(
     *,
     quantity: str | None = None,
     region: RegionSpec = None,
+    regions: Sequence[RegionSpec] = (),
+    ellipsoid: EllipsoidSpec = None,
     max_boxes: int = DEFAULT_MAX_BOXES,
     time_limit: float = DEFAULT_TIME_LIMIT,
     rel_tol: float = DEFAULT_REL_TOL,
@@ -604,4 +690,5 @@ def inf(
         With ``sense == "inf"``.
     """
     settings = _settings(max_boxes, time_limit, rel_tol, seed, options)
-    return _extreme(expr, box, "inf", quantity, region, settings, alternatives)
+    dom = _domain(box, region, regions, ellipsoid)
+    return _extreme(expr, dom, "inf", quantity, settings, alternatives)
