@@ -11,6 +11,7 @@ condition records how it was established; the status is the weakest label.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import sys
 import time
@@ -70,11 +71,13 @@ class _Run:
     sweep: list[dict[str, float | None]] = field(default_factory=list)
     guarantee: str = "No guarantee: the certificate's conditions do not all hold."
     interface: dict[str, object] = field(default_factory=dict)
+    start_z: tuple | None = None  # enclosure of z0 (empty: not bounded), see _start_value
     sector: Fraction | None = None
     sector_w: Fraction | None = None
     sector_rows: tuple | None = None  # (Lz, Lw) of the row-wise sector bound
     dynamics_local: object = None
     black_box: object = None
+    delta_z: object = None  # d(y, z) of _delta_on_z, built once (d depends on z)
     started: float = field(default_factory=time.perf_counter)
 
     def add(self, condition: Condition) -> Condition:
@@ -257,6 +260,8 @@ def _pipeline(run: _Run) -> None:
         _empirical(run, rom_filter)
         return
     dynamics = _error_dynamics(run)
+    # recorded now: verify needs it on a negative verdict that stops before the bounds
+    run.disturbance["vanishes"] = _w_vanishes(run, dynamics)
     lam_top = _stability(run, dynamics)
     if run.problem.certificate.route == "local":
         _sector(run, dynamics)  # after the cheap stability check: the bounds take time
@@ -750,6 +755,9 @@ class _Bounds:
     a1: Quantity | None
     a2: Quantity | None
     separation: Quantity
+    # d depends on the error coordinates z: delta is bounded per LMI answer (its P) over
+    # Y_c x {z'Pz <= beta_cap}, and ``delta`` above is only a placeholder
+    on_z: object = None
 
     def all(self) -> list[Quantity]:
         return [q for q in (self.delta, self.a0, self.a1, self.a2, self.separation) if q]
@@ -768,6 +776,8 @@ class _Outcome:
     c: Fraction | None
     v0: Fraction | None
     reason: str
+    delta: Quantity | None = None  # d depends on z: the delta bounded for this answer's P
+    beta_cap: Fraction | None = None  # ... over {z'Pz <= beta_cap}, and beta <= beta_cap
 
 
 def _conclude(run: _Run, rom_filter, dynamics, answers) -> None:
@@ -921,7 +931,13 @@ def _bounds(run: _Run, rom_filter, dynamics, cbar: float) -> _Bounds:
     p = run.problem
     kappas = list(rom_filter.kappa_forms)
     jacobians = [sp.ImmutableMatrix(J) for J in rom_filter.jacobian_forms]
-    delta = _delta(run, box, region, budget)
+    on_z = _delta_on_z(run, rom_filter, dynamics)
+    if on_z is None:
+        delta = _delta(run, box, region, budget)
+    elif on_z.ok and not on_z.z:  # only through y: one bound over Y_c, as for d(y)
+        delta, on_z = _delta_over_ellipsoid(on_z, box, region, budget, None, None), None
+    else:
+        delta = on_z.placeholder()
     need_rdot = dynamics.w_kind in ("rdot", "rdot_and_rff")
     need_jk = need_rdot or not _w_vanishes(run, dynamics)
     a0 = a1 = a2 = None
@@ -945,7 +961,7 @@ def _bounds(run: _Run, rom_filter, dynamics, cbar: float) -> _Bounds:
                 gains[0], box, quantity="A1", region=region, **_forms(*_split(gains)), **budget
             ),
         )
-    if need_jk and (delta.value or 0) > 0:
+    if need_jk and ((delta.value or 0) > 0 or (on_z is not None and on_z.ok)):
         a2 = _bound_quantity(
             "A2",
             "sup over Y_c of ||J_kappa||_2",
@@ -988,11 +1004,25 @@ def _bounds(run: _Run, rom_filter, dynamics, cbar: float) -> _Bounds:
             f"inf over Y_c of max(||L_g h||^2, -b) (NO sound bound: {sep.reason})",
             lower=sep.sampled,
         )
-    return _Bounds(cbar, delta, a0, a1, a2, separation)
+    return _Bounds(cbar, delta, a0, a1, a2, separation, on_z)
 
 
 def _split(forms):
     return forms[0], forms[1:]
+
+
+def _d_on_y(run: _Run) -> tuple[sp.ImmutableMatrix, list[str]]:
+    """d(x) with the states pi reads replaced by y, and the names of the states it still reads."""
+    d = run.model.discrepancy
+    p = run.problem
+    on_y = {}
+    for s, proj in zip(p.rom.states, p.rom.state_projection, strict=True):
+        if proj.is_Symbol:
+            on_y[proj] = s
+    expr = d.closed_loop if d.closed_loop is not None else d.open_loop
+    expr = sp.ImmutableMatrix(expr.subs(on_y))
+    outside = sorted(str(s) for s in expr.free_symbols - set(p.rom.states))
+    return expr, outside
 
 
 def _delta(run: _Run, box, region, budget) -> Quantity:
@@ -1001,23 +1031,201 @@ def _delta(run: _Run, box, region, budget) -> Quantity:
     d = run.model.discrepancy
     if d.verdict.exact:
         return Quantity("delta", 0.0, "symbolic", "d = 0 proved symbolically", exact="0")
-    p = run.problem
-    on_y = {}
-    for s, proj in zip(p.rom.states, p.rom.state_projection, strict=True):
-        if proj.is_Symbol:
-            on_y[proj] = s
-    expr = d.closed_loop if d.closed_loop is not None else d.open_loop
-    expr = sp.ImmutableMatrix(expr.subs(on_y))
-    if not expr.free_symbols <= set(p.rom.states):
-        outside = sorted(str(s) for s in expr.free_symbols - set(p.rom.states))
+    expr, outside = _d_on_y(run)
+    if outside:
         return Quantity(
             "delta",
             None,
             "sampled",
-            f"d depends on {', '.join(outside)}, outside pi(x): not bounded by this version",
+            f"d depends on {', '.join(outside)}, outside pi(x): not bounded on this route "
+            "(the LMI, local and SOS routes bound it over Y_c x {z'Pz <= beta_cap})",
         )
     result = sup_norm(expr, box, quantity="delta", region=region, **budget)
     return _bound_quantity("delta", "sup over Y_c of ||d||", result)
+
+
+# ------------------------------------------------ delta when d depends on the error z
+_DELTA_METHOD = "interval over Y_c x ellipsoid z'Pz <= beta_cap, exact rational map"
+_CAP_FACTOR = 2  # the safety factor over the smallest beta the fixed point accepts
+_CAP_STEPS = 6  # trial caps (each doubling at least) before giving up
+_CAP_GROWTH = 16  # ... and growing at most this much per step
+_SOUND_ANSWERS = 3  # LMI answers bounded soundly, the best of a sampled screen of all
+
+
+@dataclass(frozen=True)
+class _DeltaOnZ:
+    """d as a function of (y, z): x = Phi(y, z, r), r = kappa(y), r_ff = J_kappa (f + g psi).
+
+    Phi is the exact inverse of x -> (pi(x), T(x, r)) (``charts.inverse_map``); r is the
+    ROM command kappa(pi(x)) and r_ff its feed-forward J_kappa(y) (f(y) + g(y) psi(x)), as
+    the interface receives them (``synthesis.error_dynamics``). ``forms`` holds one vector
+    per identical form of kappa (``kappa_forms`` with the aligned ``jacobian_forms``), for
+    the bounder's ``alternatives``. ``reason`` says why d could not be written so.
+    """
+
+    outside: tuple[str, ...]
+    y: tuple[sp.Symbol, ...] = ()
+    z: tuple[sp.Symbol, ...] = ()
+    forms: tuple[sp.ImmutableMatrix, ...] = ()
+    h: sp.Expr | None = None
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.reason
+
+    def placeholder(self) -> Quantity:
+        what = f"d depends on {', '.join(self.outside)}, outside pi(x)"
+        if not self.ok:
+            return Quantity("delta", None, "sampled", f"{what}: NOT bounded: {self.reason}")
+        return Quantity(
+            "delta",
+            None,
+            "sampled",
+            f"{what}: bounded for each LMI answer over Y_c x {{z'Pz <= beta_cap}}",
+        )
+
+    def sampler(self, box, cbar: float) -> Callable[[object, Fraction], float]:
+        """A sampled lower estimate of sup ||d|| over Y_cbar x {z'Pz <= cap} (screening only)."""
+        rng = np.random.default_rng(0)
+        lo, hi = np.array(box.lower), np.array(box.upper)
+        n, k = len(self.y), len(self.z)
+        ys = lo + (hi - lo) * rng.random((max(64, 400 * n), n))
+        corners = np.array(np.meshgrid(*[[a, b] for a, b in zip(lo, hi, strict=True)]))
+        ys = np.vstack([ys, corners.reshape(n, -1).T])
+        h = sp.lambdify(self.y, self.h, "numpy")
+        with np.errstate(all="ignore"):
+            hv = np.broadcast_to(np.asarray(h(*ys.T), dtype=float), (len(ys),))
+        ys = ys[hv >= -cbar]
+        u = rng.standard_normal((64 * k, k))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        u = np.vstack([u, u[: 16 * k] * rng.random((16 * k, 1)), np.zeros((1, k))])
+        f = sp.lambdify(self.y + self.z, list(self.forms[0]), "numpy")
+
+        def estimate(P, cap: Fraction) -> float:
+            if not len(ys):
+                return 0.0
+            Pf = np.array([[float(v) for v in row] for row in P])
+            M = math.sqrt(float(cap)) * np.linalg.inv(np.linalg.cholesky(Pf).T)
+            zs = u @ M.T
+            Y = np.repeat(ys, len(zs), axis=0)
+            Z = np.tile(zs, (len(ys), 1))
+            with np.errstate(all="ignore"):
+                parts = [
+                    np.broadcast_to(np.asarray(v, dtype=float), (len(Y),)) for v in f(*Y.T, *Z.T)
+                ]
+            norms = np.sqrt(sum(v * v for v in parts))
+            return float(np.nanmax(norms)) if np.any(np.isfinite(norms)) else math.inf
+
+        return estimate
+
+
+def _delta_on_z(run: _Run, rom_filter, dynamics) -> _DeltaOnZ | None:
+    """d(y, z), built once per run; None when d = 0 is proved or d depends on y alone."""
+    if run.model.discrepancy.verdict.exact:
+        return None
+    if run.delta_z is not None:
+        return run.delta_z
+    _, outside = _d_on_y(run)
+    if not outside:
+        return None
+    run.delta_z = _build_delta_on_z(run, rom_filter, dynamics, tuple(outside))
+    if run.delta_z.ok:
+        run.progress(
+            f"  delta: d depends on {', '.join(outside)}; with x = Phi(y, z, r), r = kappa(y), "
+            f"r_ff = J_kappa (f + g psi) it is bounded over Y_c x {{z'Pz <= beta_cap}} for "
+            "each LMI answer"
+        )
+    else:
+        run.progress(f"  delta: NOT bounded: {run.delta_z.reason}")
+    return run.delta_z
+
+
+def _build_delta_on_z(run: _Run, rom_filter, dynamics, outside: tuple[str, ...]) -> _DeltaOnZ:
+    from romsynth.charts import ChartError, inverse_map
+
+    p = run.problem
+    d = run.model.discrepancy
+    expr = d.closed_loop if d.closed_loop is not None else d.open_loop
+    if expr is None:
+        return _DeltaOnZ(outside, reason="d depends on the input of a black-box interface")
+    y = tuple(p.rom.states)
+    fresh_y = tuple(sp.Symbol(f"_y{i}", real=True) for i in range(len(y)))
+    z = tuple(sp.Symbol(f"_z{i}_{n}", real=True) for i, n in enumerate(dynamics.names))
+    try:
+        inverse = inverse_map(p, dynamics.expressions, fresh_y, z)
+    except ChartError as exc:
+        return _DeltaOnZ(
+            outside,
+            reason=f"the FOM state cannot be written as x = Phi(y, z, r) ({exc}), so d cannot "
+            "be bounded over Omega_beta",
+        )
+    back = dict(zip(fresh_y, y, strict=True))
+    phi = {x: sp.sympify(e).xreplace(back) for x, e in inverse.items()}
+    r = tuple(p.interface.reference)
+    r_ff = tuple(p.interface.feedforward or ())
+    psi = sp.ImmutableMatrix(p.rom.control_projection).xreplace(phi)
+    d_yz = sp.ImmutableMatrix(expr).xreplace(phi)
+    forms = []
+    for kappa, J in zip(rom_filter.kappa_forms, rom_filter.jacobian_forms, strict=True):
+        on_r = dict(zip(r, kappa, strict=True))
+        form = d_yz
+        if r_ff:
+            ff = sp.ImmutableMatrix(J) * (p.rom.drift + p.rom.actuation * psi.xreplace(on_r))
+            form = form.xreplace(dict(zip(r_ff, ff, strict=True)))
+        forms.append(sp.ImmutableMatrix(form.xreplace(on_r)))
+    left = forms[0].free_symbols - set(y) - set(z)
+    if left:
+        return _DeltaOnZ(
+            outside,
+            reason="with x = Phi(y, z, r), r = kappa(y) and r_ff substituted, d still depends "
+            f"on {', '.join(sorted(map(str, left)))}",
+        )
+    if not forms[0].free_symbols & set(z):  # d reads other states, but only through y
+        return _DeltaOnZ(outside, y, (), tuple(forms), rom_filter.h)
+    return _DeltaOnZ(outside, y, z, tuple(forms), rom_filter.h)
+
+
+def _delta_over_ellipsoid(on_z: _DeltaOnZ, box, region, budget, P, cap: Fraction) -> Quantity:
+    """The sound delta >= sup ||d(y, z)|| over Y_c x {z'Pz <= cap} (exact rational map)."""
+    from romsynth.bounds import sup_norm
+
+    cap_text = f"beta_cap = {float(cap):.6g}"
+    forms = {"alternatives": list(on_z.forms[1:])} if len(on_z.forms) > 1 else {}
+    how = f"sup over Y_c x {{z'Pz <= beta_cap}} of ||d||: {_DELTA_METHOD} ({cap_text})"
+    if not on_z.z:  # d reads non-projected states only through pi(x): y alone
+        result = sup_norm(on_z.forms[0], box, quantity="delta", region=region, **forms, **budget)
+        return _bound_quantity("delta", "sup over Y_c of ||d(Phi(y, z, kappa(y)))||", result)
+    try:
+        result = sup_norm(
+            on_z.forms[0],
+            box,
+            quantity="delta",
+            region=region,
+            ellipsoid=(on_z.z, P, cap),
+            **forms,
+            **budget,
+        )
+    except ValueError as exc:  # P not exactly positive definite, no covering map
+        return Quantity(
+            "delta", None, "sampled", how + f" (NO sound bound: the ellipsoid map failed: {exc})"
+        )
+    return _bound_quantity("delta", how, result)
+
+
+def _delta_over_box(on_z: _DeltaOnZ, box, region, budget, P, cap: Fraction):
+    """The same sup over the bounding box |z_i| <= sqrt(cap (P^-1)_ii): (bound, half-widths)."""
+    from romsynth.bounds import Box, Ellipsoid, sup_norm
+
+    half = Ellipsoid(on_z.z, P, cap).half_widths()
+    big = Box(
+        tuple(box.symbols) + on_z.z,
+        tuple(box.lower) + tuple(-h * (1 + 1e-12) for h in half),
+        tuple(box.upper) + tuple(h * (1 + 1e-12) for h in half),
+    )
+    forms = {"alternatives": list(on_z.forms[1:])} if len(on_z.forms) > 1 else {}
+    result = sup_norm(on_z.forms[0], big, quantity="delta_box", region=region, **forms, **budget)
+    return result, half
 
 
 def _disturbance_model(dynamics, bounds: _Bounds, rho: Fraction) -> thm.DisturbanceModel | None:
@@ -1030,12 +1238,14 @@ def _disturbance_model(dynamics, bounds: _Bounds, rho: Fraction) -> thm.Disturba
     a0, a1, a2 = up(bounds.a0), up(bounds.a1), up(bounds.a2)
     if dynamics.w_kind == "jkd":
         return thm.DisturbanceModel(a2 * delta, Fraction(0))
-    scale = Fraction(1) if dynamics.w_kind == "rdot" else Fraction(3, 2)  # sqrt(2) <= 3/2
+    scale = Fraction(1) if dynamics.w_kind == "rdot" else thm.SQRT2_UPPER
     inv_sqrt_rho = Fraction(1)  # rho = 1
     return thm.DisturbanceModel(scale * (a0 + a2 * delta), scale * a1 * inv_sqrt_rho)
 
 
 def _best_outcome(run: _Run, rom_filter, dynamics, answers, bounds: _Bounds) -> _Outcome:
+    if bounds.on_z is not None and bounds.on_z.ok:
+        answers = _screen(run, rom_filter, dynamics, answers, bounds)
     outcomes = [_outcome(run, rom_filter, dynamics, a, ch, bounds) for a, ch in answers]
     good = [o for o in outcomes if o.c is not None]
     if not good:
@@ -1047,7 +1257,214 @@ def _best_outcome(run: _Run, rom_filter, dynamics, answers, bounds: _Bounds) -> 
     return min(good, key=lambda o: (o.c, -(o.mu or 0), -float(o.check.decay)))
 
 
+def _screen(run: _Run, rom_filter, dynamics, answers, bounds: _Bounds) -> list:
+    """The few LMI answers worth a sound delta (each has its own P, hence its own delta).
+
+    Every answer is first evaluated with a *sampled* delta over its own Y_c x
+    {z'Pz <= beta_cap} (a lower estimate: the ranking is optimistic, never the proof); the
+    best ``_SOUND_ANSWERS`` by that c are then bounded soundly by :func:`_outcome`.
+    """
+    estimate = bounds.on_z.sampler(_box(run), bounds.cbar)
+
+    def sampled(check, cap: Fraction) -> Quantity:
+        value = estimate(check.P, cap)
+        return Quantity("delta", value if math.isfinite(value) else None, "sampled", "screen")
+
+    previews = [
+        (_capped_outcome(run, rom_filter, dynamics, a, ch, bounds, sampled), (a, ch))
+        for a, ch in answers
+    ]
+
+    def rank(item):
+        o = item[0]
+        small = o.beta.small_gain if o.beta.small_gain is not None else math.inf
+        if o.c is None:
+            return (1, small, 0.0, 0.0)
+        return (0, float(o.c), -float(o.mu or 0), -float(o.check.decay))
+
+    previews.sort(key=rank)
+    return [pair for _, pair in previews[:_SOUND_ANSWERS]]
+
+
 def _outcome(run: _Run, rom_filter, dynamics, answer, check, bounds: _Bounds) -> _Outcome:
+    if bounds.on_z is not None:
+        return _capped_outcome(run, rom_filter, dynamics, answer, check, bounds)
+    v0 = _start_value(run, rom_filter, dynamics, check)
+    return _outcome_at(run, dynamics, answer, check, bounds, v0, _beta_max(dynamics, check))
+
+
+def _capped_outcome(
+    run: _Run, rom_filter, dynamics, answer, check, bounds: _Bounds, delta_at=None
+) -> _Outcome:
+    """The outcome when d depends on z: delta over Y_c x {z'Pz <= beta_cap}, beta <= beta_cap.
+
+    delta is bounded over the ellipsoid of this answer's P at a trial level beta_cap, and
+    the fixed point (Definition 1) may then choose beta only up to beta_cap, so Omega_beta
+    lies in the set over which delta holds. Trial caps: the largest level inside the
+    declared coordinate bounds (``_beta_max``) first; then, from below, ``_CAP_FACTOR``
+    times the smallest beta the fixed point accepts (and that holds the start), each
+    rejected cap raised to twice what the fixed point then needs (at least 2, at most
+    ``_CAP_GROWTH`` times the cap), ``_CAP_STEPS`` times at most, and no further once the
+    fixed point's need grows faster than the cap (delta grows with the cap: a larger one
+    cannot close). The first cap whose c closes (c <= cbar) is kept, else the
+    smallest c, else the closest miss with every tried cap in the reason.
+
+    ``delta_at(check, cap) -> Quantity`` replaces the sound bound (the sampled screen).
+    """
+    on_z = bounds.on_z
+    v0 = _start_value(run, rom_filter, dynamics, check)
+    if not on_z.ok:
+        reason = f"delta is not bounded: {on_z.reason}"
+        return _failed(answer, check, v0, reason)
+    if delta_at is None:
+        box = _box(run)
+        region = (on_z.h, sp.Float(bounds.cbar) if bounds.cbar else sp.Integer(0))
+        budget = {
+            "time_limit": run.options.bound_time,
+            "max_boxes": run.options.bound_boxes,
+            "rel_tol": run.options.bound_rel_tol,
+        }
+
+        def delta_at(chk, cap: Fraction) -> Quantity:
+            return _delta_over_ellipsoid(on_z, box, region, budget, chk.P, cap)
+
+    beta_max = _beta_max(dynamics, check)
+    tried: list[tuple[_Outcome, Fraction | None]] = []  # (outcome, beta the fixed point needs)
+
+    def attempt(cap: Fraction) -> _Outcome:
+        q = delta_at(check, cap)
+        if q.value is None:
+            reason = (
+                f"delta could not be bounded over Y_c x {{z'Pz <= beta_cap = {float(cap):.6g}}}"
+                f": {q.how}"
+            )
+            o, need = _failed(answer, check, v0, reason), None
+        else:
+            with_q = dataclasses.replace(bounds, delta=q)
+            o = _outcome_at(run, dynamics, answer, check, with_q, v0, cap)
+            need = _needed_beta(run, dynamics, check, with_q, v0)
+        o = dataclasses.replace(o, delta=q, beta_cap=cap)
+        tried.append((o, need))
+        return o
+
+    def closes(o: _Outcome) -> bool:
+        return o.c is not None and float(o.c) <= bounds.cbar
+
+    if beta_max is not None:
+        o = attempt(beta_max)
+        if closes(o) or o.delta.value is None:
+            return o
+    cap, seed = _first_cap(run, dynamics, check, bounds, v0, delta_at)
+    ending, previous = "", None
+    for step in range(_CAP_STEPS + 1):
+        if cap is None:
+            break
+        if beta_max is not None and cap >= beta_max:
+            ending = (
+                f"; the next trial beta_cap = {float(cap):.6g} is not below beta_max = "
+                f"{float(beta_max):.6g}, the largest level inside the declared coordinate bounds"
+            )
+            break
+        if step == _CAP_STEPS:
+            ending = f"; gave up after {_CAP_STEPS} trial caps from below"
+            break
+        o = attempt(cap)
+        if closes(o) or o.delta.value is None:
+            return o
+        need = tried[-1][1]
+        if o.beta.feasible or need is None:
+            break  # a larger cap only raises delta (and c); or no level helps at all
+        ratio = need / cap
+        if previous is not None and ratio >= previous:
+            ending = (
+                f"; the fixed point's need grows faster than beta_cap (need / beta_cap rose "
+                f"from {float(previous):.4g} to {float(ratio):.4g}): no larger cap closes"
+            )
+            break
+        previous = ratio
+        cap = _cap_up(min(max(2 * cap, _CAP_FACTOR * need), _CAP_GROWTH * cap))
+    if not tried:
+        return _failed(answer, check, v0, f"no trial beta_cap: {seed}")
+    done = [o for o, _ in tried if o.c is not None]
+    if done:
+        return min(done, key=lambda o: o.c)
+    notes = []
+    for o, need in tried:
+        note = f"beta_cap = {float(o.beta_cap):.6g}: delta = {_fmt(o.delta.value)}"
+        if o.delta.value is None:
+            note += f" ({o.reason})"
+        elif need is None:
+            note += f", {o.beta.reason or 'the fixed point has no solution'}"
+        elif need > o.beta_cap:
+            note += f", the fixed point needs beta >= {float(need):.6g} > beta_cap"
+        else:
+            note += f", {o.reason or o.beta.reason}"
+        notes.append(note)
+    reason = (
+        "delta not bounded over any Omega_beta the fixed point can use: delta is bounded over "
+        "{z'Pz <= beta_cap} and beta must not exceed beta_cap, but "
+        + "; ".join(notes)
+        + (f" ({seed})" if seed else "")
+        + ending
+    )
+    last = tried[-1][0]
+    return dataclasses.replace(
+        last, reason=reason, beta=dataclasses.replace(last.beta, reason=reason)
+    )
+
+
+def _failed(answer, check, v0, reason: str) -> _Outcome:
+    """An outcome without beta (the reason says why, with the numbers)."""
+    choice = thm.BetaChoice(False, None, reason, None)
+    return _Outcome(answer, check, choice, None, None, None, None, v0, reason)
+
+
+def _needed_beta(run: _Run, dynamics, check, bounds: _Bounds, v0) -> Fraction | None:
+    """The smallest beta the fixed point accepts with these bounds (and holding the start)."""
+    model = _disturbance_model(dynamics, bounds, check.rho)
+    if model is None:
+        return None
+    gamma = Fraction(0) if _w_vanishes(run, dynamics) else check.gamma
+    choice = thm.choose_beta(model, gamma, check.decay, minimum=v0 or Fraction(0))
+    return choice.beta if choice.feasible else None
+
+
+def _first_cap(
+    run: _Run, dynamics, check, bounds: _Bounds, v0, delta_at
+) -> tuple[Fraction | None, str]:
+    """``_CAP_FACTOR`` x the smallest beta the fixed point accepts with delta at z = 0, and
+    the numbers behind it (text).
+
+    delta over {z'Pz <= cap} is at least delta at z = 0, so no smaller level can close;
+    the value only seeds the trial caps (each is bounded soundly before it is used).
+    """
+    tiny = delta_at(check, Fraction(1, 10**12))
+    if tiny.value is None:
+        return None, f"delta at z = 0 could not be bounded ({tiny.how})"
+    need = _needed_beta(run, dynamics, check, dataclasses.replace(bounds, delta=tiny), v0)
+    if need is None:
+        return None, (
+            f"even with delta at z = 0 alone ({tiny.value:.6g}) the fixed point "
+            "beta > iota/lambda has no solution"
+        )
+    text = (
+        f"with delta at z = 0 alone ({tiny.value:.6g}) the fixed point and the start need "
+        f"beta >= {float(need):.6g}"
+    )
+    return _cap_up(_CAP_FACTOR * max(need, Fraction(1, 10**6))), text
+
+
+def _cap_up(value: Fraction) -> Fraction:
+    """A short decimal >= value (6 significant digits): caps are recorded for verify."""
+    if value <= 0:
+        return Fraction(1, 10**6)
+    scale = Fraction(10) ** (5 - math.floor(math.log10(float(value))))
+    return Fraction(math.ceil(value * scale)) / scale
+
+
+def _outcome_at(
+    run: _Run, dynamics, answer, check, bounds: _Bounds, v0, beta_max: Fraction | None
+) -> _Outcome:
     p = run.problem
     s = p.safety
     alpha, eps = exact.to_fraction(s.alpha), exact.to_fraction(s.epsilon)
@@ -1055,21 +1472,21 @@ def _outcome(run: _Run, rom_filter, dynamics, answer, check, bounds: _Bounds) ->
     lam, gamma, rho = check.decay, check.gamma, check.rho
     model = _disturbance_model(dynamics, bounds, rho)
     if model is None:
+        missing = ", ".join(q.name for q in bounds.all() if q.value is None)
+        reason = f"a bound could not be computed soundly ({missing})"
         return _Outcome(
             answer,
             check,
-            thm.BetaChoice(False, None, "", None),
+            thm.BetaChoice(False, None, reason, None),
             None,
             None,
             None,
             None,
             None,
-            "a bound could not be computed soundly",
+            reason,
         )
     if _w_vanishes(run, dynamics):
         gamma = Fraction(0)
-    v0 = _start_value(run, rom_filter, dynamics, check)
-    beta_max = _beta_max(dynamics, check)
     beta = thm.choose_beta(
         model,
         gamma,
@@ -1125,10 +1542,18 @@ def _beta_max(dynamics, check) -> Fraction | None:
 
 
 def _start_value(run: _Run, rom_filter, dynamics, check) -> Fraction | None:
-    """A rigorous upper bound of V(x0) = z0' P z0, z0 = T(x0, kappa(pi(x0)))."""
+    """A rigorous upper bound of V(x0) = z0' P z0, z0 = T(x0, kappa(pi(x0))).
+
+    The quadratic case encloses z0 once per run (sound interval bounds of each component
+    at the point pi(x0)) and evaluates z0' P z0 by exact rational interval arithmetic for
+    each LMI answer: the bounder compiles only the n components, not one V per answer.
+    """
     point = run.problem.start.point
     if point is None:
         return None
+    if getattr(check, "V", None) is None:
+        z0 = _start_z_enclosure(run, rom_filter, dynamics)
+        return None if z0 is None else exact.quadratic_form_upper(check.P, z0)
     from romsynth.bounds import Box, sup
 
     V = _start_V_expr(run, rom_filter, dynamics, check)
@@ -1138,6 +1563,30 @@ def _start_value(run: _Run, rom_filter, dynamics, check) -> Fraction | None:
     if result.rigorous is None:
         return None
     return exact.to_fraction(result.rigorous)
+
+
+def _start_z_enclosure(run: _Run, rom_filter, dynamics):
+    """[lo_i, hi_i] (Fractions) enclosing each z0_i, computed once per run (None: unbounded)."""
+    if run.start_z is not None:
+        return run.start_z or None
+    from romsynth.bounds import Box, inf, sup
+
+    p = run.problem
+    x0 = dict(zip(p.fom.states, p.start.point, strict=True))
+    r_sub = dict(zip(p.interface.reference, rom_filter.kappa, strict=True))
+    y0 = _start_y(run)
+    box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
+    out = []
+    for e in dynamics.expressions:
+        zi = sp.sympify(e).subs(x0).subs(r_sub)
+        hi = sup(zi, box, quantity="z0", time_limit=2.0).rigorous
+        lo = inf(zi, box, quantity="z0", time_limit=2.0).rigorous
+        if hi is None or lo is None:
+            run.start_z = ()
+            return None
+        out.append((exact.to_fraction(lo), exact.to_fraction(hi)))
+    run.start_z = tuple(out)
+    return run.start_z
 
 
 def _start_y(run: _Run) -> list[float]:
@@ -1163,8 +1612,23 @@ def _start_V_expr(run: _Run, rom_filter, dynamics, check) -> sp.Expr:
 # ----------------------------------------------------------------------------- recording
 def _record(run: _Run, rom_filter, dynamics, final, closed: bool, cap: float) -> None:
     cbar, bounds, outcome = final
+    boxed = None
+    if bounds.on_z is not None and outcome.delta is not None:
+        q, boxed = _delta_record(run, dynamics, bounds, outcome)
+        bounds = dataclasses.replace(bounds, delta=q)
     for q in bounds.all():
         run.constants.append(q)
+    if outcome.beta_cap is not None:
+        run.constants.append(
+            Quantity(
+                "beta_cap",
+                float(outcome.beta_cap),
+                "symbolic",
+                "the level of {z'Pz <= beta_cap} over which delta was bounded (d depends on "
+                "z); beta <= beta_cap is required",
+                exact=exact.fraction_text(outcome.beta_cap),
+            )
+        )
     run.constants.append(
         Quantity(
             "cbar",
@@ -1177,8 +1641,12 @@ def _record(run: _Run, rom_filter, dynamics, final, closed: bool, cap: float) ->
     run.disturbance["vanishes"] = _w_vanishes(run, dynamics)
     run.add(_separation_condition(bounds))
     for q in bounds.all():
-        if q.name != "issf_separation":
+        if q.name == "delta" and outcome.beta_cap is not None:
+            run.add(_delta_condition(q, outcome, boxed))
+        elif q.name != "issf_separation":
             run.add(_bound_condition(q))
+    if outcome.beta_cap is not None and outcome.beta.feasible:
+        run.add(_cap_condition(outcome))
     if outcome.check is None:
         run.add(
             Condition(
@@ -1196,6 +1664,117 @@ def _record(run: _Run, rom_filter, dynamics, final, closed: bool, cap: float) ->
     else:
         _record_lmi(run, outcome)
     _record_theorem(run, rom_filter, dynamics, bounds, outcome, cbar, closed, cap)
+
+
+def _delta_record(
+    run: _Run, dynamics, bounds: _Bounds, outcome: _Outcome
+) -> tuple[Quantity, float | None]:
+    """The chosen answer's delta, with the bounding-box bound beside it (how-text, progress).
+
+    The box |z_i| <= sqrt(beta_cap (P^-1)_ii) around the ellipsoid holds its corners, which
+    are not in it: the bound over it is what the ellipsoid map saves. It is reported only
+    (never used), with the inflation c it would have given at the same lambda and beta.
+    """
+    q = outcome.delta
+    if q.value is None or q.label != "interval":
+        return q, None
+    box = _box(run)
+    region = (bounds.on_z.h, sp.Float(bounds.cbar) if bounds.cbar else sp.Integer(0))
+    budget = {
+        "time_limit": run.options.bound_time,
+        "max_boxes": run.options.bound_boxes,
+        "rel_tol": run.options.bound_rel_tol,
+    }
+    boxed, half = _delta_over_box(
+        bounds.on_z, box, region, budget, outcome.check.P, outcome.beta_cap
+    )
+    widths = ", ".join(f"{h:.6g}" for h in half)
+    if boxed.upper is None:
+        text = f"over the bounding box |z_i| <= ({widths}): no sound bound ({boxed.reason})"
+    else:
+        gain = boxed.upper / q.value if q.value else math.inf
+        same = len(half) == 1 and gain <= 1 + 10 * run.options.bound_rel_tol
+        text = (
+            f"over the bounding box |z_i| <= sqrt(beta_cap (P^-1)_ii) = ({widths}) the "
+            f"bound would be {boxed.upper:.6g} ({gain:.4g} x)"
+            + (
+                " (one error coordinate: the ellipsoid is an interval, its own bounding box)"
+                if same
+                else _box_inflation(run, dynamics, bounds, outcome, boxed.upper)
+            )
+        )
+    run.progress(
+        f"  delta over Y_c x {{z'Pz <= beta_cap = {float(outcome.beta_cap):.6g}}}: sound "
+        f"{q.value:.6g}, sampled {_fmt(q.lower)}; {text}"
+    )
+    return dataclasses.replace(q, how=f"{q.how}; {text}"), boxed.upper
+
+
+def _delta_condition(q: Quantity, outcome: _Outcome, boxed: float | None) -> Condition:
+    """bound_delta when d depends on z: the set, the method, both values and the box bound."""
+    ok = q.value is not None and q.label == "interval"
+    cap = outcome.beta_cap
+    exact_record = {"beta_cap": exact.fraction_text(cap)}
+    if ok:
+        exact_record["delta"] = q.exact or ""
+    if boxed is not None:
+        exact_record["box_bound"] = exact.fraction_text(exact.to_fraction(float(boxed)))
+    detail = (
+        f"sound bound {q.value:.6g}, sampled {_fmt(q.lower)}, ratio "
+        f"{'none' if q.ratio is None else f'{q.ratio:.4g}'}, over Y_c x {{z'Pz <= beta_cap = "
+        f"{float(cap):.6g}}} ({_DELTA_METHOD})"
+        + ("" if boxed is None else f"; the bounding box of the ellipsoid would give {boxed:.6g}")
+        if ok
+        else f"not bounded over Y_c x {{z'Pz <= beta_cap = {float(cap):.6g}}}: {q.how}"
+    )
+    return Condition(
+        "bound_delta",
+        "delta >= sup ||d|| over Y_c x {z'Pz <= beta_cap} (d depends on z)",
+        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        ok,
+        q.label,
+        value=q.value,
+        detail=detail,
+        exact=exact_record,
+    )
+
+
+def _box_inflation(run: _Run, dynamics, bounds: _Bounds, outcome: _Outcome, value: float) -> str:
+    """The c that the box bound of delta would give at the same answer, beta and mu."""
+    if outcome.mu is None or not outcome.beta.feasible or not outcome.mu > 0:
+        return ""
+    s = run.problem.safety
+    delta = exact.to_fraction(float(value))
+    q = Quantity("delta", float(value), "interval", "box")
+    model = _disturbance_model(dynamics, dataclasses.replace(bounds, delta=q), outcome.check.rho)
+    if model is None:
+        return ""
+    gamma = Fraction(0) if _w_vanishes(run, dynamics) else outcome.check.gamma
+    wbar = model.wbar(outcome.beta.s)
+    iota = gamma * wbar * wbar
+    sigma = None if s.sigma is None else exact.to_fraction(s.sigma)
+    c = thm.inflation(exact.to_fraction(s.alpha), outcome.mu, iota, sigma, delta)
+    fixed = outcome.beta.beta * outcome.check.decay > iota
+    return (
+        f", giving c = {float(c):.6g} instead of {_fmt(outcome.c)}"
+        + ("" if fixed else " and no fixed point beta > iota/lambda")
+        + (f" (> cbar = {bounds.cbar:.4g}: not closed)" if float(c) > bounds.cbar else "")
+    )
+
+
+def _cap_condition(outcome: _Outcome) -> Condition:
+    beta, cap = outcome.beta.beta, outcome.beta_cap
+    return Condition(
+        "beta_within_cap",
+        "beta <= beta_cap: Omega_beta lies in Y_c x {z'Pz <= beta_cap}, where delta was bounded",
+        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        beta <= cap,
+        "symbolic",
+        value=float(beta),
+        margin=float(cap - beta),
+        detail=f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact rationals)",
+        exact={"beta": exact.fraction_text(beta), "beta_cap": exact.fraction_text(cap)},
+    )
 
 
 def _separation_condition(bounds: _Bounds) -> Condition:
@@ -1659,6 +2238,15 @@ def _constants(run: _Run, check, outcome: _Outcome, bounds: _Bounds) -> None:
 
 
 def _beta_rule(outcome: _Outcome) -> str:
+    if outcome.beta_cap is not None:
+        return (
+            f"the chosen level of Omega_beta, at most beta_cap = {float(outcome.beta_cap):.6g} "
+            "(d depends on z, and delta was bounded over {z'Pz <= beta_cap}); beta_cap is "
+            "the largest level inside the declared coordinate bounds when that closes, else "
+            f"{_CAP_FACTOR} x the smallest level the fixed point and the start accept (raised "
+            "until one closes); the fixed point then takes the smallest admissible beta, or "
+            "beta_cap itself when wbar does not grow with beta"
+        )
     if outcome.wbar is not None and outcome.iota is not None and outcome.iota == 0:
         return (
             "the chosen level of Omega_beta: iota = 0, so the largest beta that keeps "

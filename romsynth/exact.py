@@ -174,3 +174,37 @@ def fraction_text(value: Fraction) -> str:
     return (
         f"{value.numerator}/{value.denominator}" if value.denominator != 1 else str(value.numerator)
     )
+
+
+Interval = tuple[Fraction, Fraction]
+
+
+def _times(a: Interval, b: Interval) -> Interval:
+    products = [a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1]]
+    return min(products), max(products)
+
+
+def _square(a: Interval) -> Interval:
+    lo, hi = a
+    top = max(lo * lo, hi * hi)
+    return (Fraction(0), top) if lo <= 0 <= hi else (min(lo * lo, hi * hi), top)
+
+
+def quadratic_form_upper(P: Sequence[Sequence[object]], z: Sequence[Interval]) -> Fraction:
+    """An upper bound of z' P z over the box z_i in [lo_i, hi_i], in exact rationals.
+
+    Interval arithmetic term by term (z_i^2 as a square, so never below 0): exact, hence a
+    rigorous bound; on a box of width w it exceeds the supremum by O(w).
+    """
+    Q = to_rational_matrix(P)
+    n = len(z)
+    if len(Q) != n or any(len(row) != n for row in Q):
+        raise ValueError(f"P is not {n} x {n}")
+    total = Fraction(0)
+    for i in range(n):
+        total += Q[i][i] * (_square(z[i])[1] if Q[i][i] >= 0 else _square(z[i])[0])
+        for j in range(i + 1, n):
+            c = Q[i][j] + Q[j][i]
+            lo, hi = _times(z[i], z[j])
+            total += c * hi if c >= 0 else c * lo
+    return total

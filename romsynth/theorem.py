@@ -28,6 +28,12 @@ __all__ = [
 ]
 
 
+#: An exact rational upper bound of sqrt(2) (1.414214**2 = 2.0000012... > 2), used for
+#: ||(rdot, r_ff)|| <= sqrt(2) max(||rdot||, ||r_ff||) when r_ff repeats rdot's bound.
+SQRT2_UPPER = Fraction(1414214, 1000000)
+assert SQRT2_UPPER * SQRT2_UPPER > 2
+
+
 @dataclass(frozen=True)
 class DisturbanceModel:
     """wbar(beta) = u0 + u1 sqrt(beta): a sound bound of sup ||w|| over Omega_beta.

@@ -14,9 +14,16 @@ Re-checked, each printed as one line (holds / FAILS, with the numbers):
 - A, E, C recomputed from the problem (by a different algorithm than certify's) equal the
   certificate's exact matrices, and d = 0 when the certificate says delta = 0 was proved;
 - both LMIs hold for the certificate's exact P, lambda, gamma, rho with the recorded
-  margins, decided by Sylvester's criterion on exact rational minors (python-flint);
+  margins (which must not be negative), decided by Sylvester's criterion on exact
+  rational minors (python-flint);
+- on the local route, the sector bound is re-bounded: the norm bound L (and L_w), or, for
+  a row-wise certificate (``local: {sector: rows}``), every claimed entry L_ij >=
+  sup |d phi_i / d z_j| (and Lw_ik for w) with the sector LMI rebuilt from those entries
+  and the certificate's multipliers tau_i;
 - delta, the bounds behind wbar and the ISSf separation are re-bounded with the sound
-  bounder over the recorded region Y_cbar and must not exceed the claims;
+  bounder over the recorded region Y_cbar and must not exceed the claims; when d reads FOM
+  states outside pi(x), delta is re-bounded over Y_cbar x {z'Pz <= beta_cap} (x = Phi(y, z, r)
+  rebuilt here, the certificate's exact P and beta_cap), and beta <= beta_cap is required;
 - wbar, iota = gamma wbar^2, beta > iota/lambda, the gain condition, the inflation c and
   c <= cbar are re-derived in exact rationals;
 - the start lies in W, {z'Pz <= beta} lies inside the declared coordinate bounds, and every
@@ -109,7 +116,12 @@ class _Checker:
         condition = self.cert.condition(key)
         if condition is None or "margin" not in condition.exact:
             self.require(key, False, f"the certificate records no exact margin for {key}")
-        return _parse_fraction(condition.exact["margin"], f"{key} margin")
+        value = _parse_fraction(condition.exact["margin"], f"{key} margin")
+        if value < 0:  # M <= -margin I with a negative margin proves nothing about M <= 0
+            self.require(
+                key, False, f"the recorded margin of {key} is negative ({float(value):.6g})"
+            )
+        return value
 
 
 def _parse_fraction(text: object, what: str) -> Fraction:
@@ -311,6 +323,8 @@ class _Dynamics:
     w_bound: Fraction | None = None  # the box |w_i| <= w_bound of L and L_w
     phi: sp.Matrix | None = None  # the remainder (local and SOS routes)
     symbols: tuple[sp.Symbol, ...] = ()  # the error coordinates z
+    # the confirmed row-wise entries (L, Lw): |phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k|
+    rows: tuple[tuple[tuple[Fraction, ...], ...], tuple[tuple[Fraction, ...], ...]] | None = None
 
 
 def _coordinates(model: SymbolicModel) -> tuple[tuple[str, ...], sp.Matrix, tuple]:
@@ -421,6 +435,8 @@ def _recompute_local(ck: _Checker, model: SymbolicModel, bound_sector: bool = Tr
     )
     phi = phi.applyfunc(lambda e: sp.expand(e) if e.is_polynomial(*z, *w) else e)
     dyn = dataclasses.replace(dyn, phi=sp.Matrix(phi), symbols=tuple(z))
+    if bound_sector and _row_certificate(ck):
+        return _row_sector(ck, dyn, z, w_used, p.certificate.disturbance_bound)
     if not bound_sector or phi.applyfunc(sp.simplify).is_zero_matrix:
         return dataclasses.replace(dyn, sector=Fraction(0))
     if on_w:
@@ -508,6 +524,147 @@ def _joint_sector(ck: _Checker, dyn: _Dynamics, phi, z, w, bounds, w_bound) -> _
     )
 
 
+def _row_certificate(ck: _Checker) -> bool:
+    """The certificate claims the row-wise sector bound (``local: {sector: rows}``)."""
+    condition = ck.cert.condition("lyap2")
+    taus = condition is not None and "taus" in condition.exact
+    return ck.cert.route == "local" and ("L_rows" in ck.cert.matrices or taus)
+
+
+def _row_sector(ck: _Checker, dyn: _Dynamics, z: list, w: list, w_bound) -> _Dynamics:
+    """|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on D (x {|w_k| <= w_bound}).
+
+    The scalar mean value theorem on the convex box, with phi(0, 0) = 0: every claimed entry
+    must be >= a recomputed sound bound of sup |d phi_i / d z_j| (resp. w_k). The record
+    ``matrices.L_rows`` has one row per phi_i: the z columns, then the w columns (present
+    only when phi depends on w); an entry whose derivative is identically 0 is recorded 0.
+    """
+    import dataclasses
+
+    from romsynth.bounds import Box
+
+    p, q = len(z), len(w)
+    rows = (ck.cert.matrices.get("L_rows") or {}).get("exact")
+    shape_ok = (
+        isinstance(rows, list)
+        and len(rows) == p
+        and all(isinstance(row, list) and len(row) == p + q for row in rows)
+    )
+    if not shape_ok:
+        ck.require(
+            "sector_bound",
+            False,
+            f"the certificate has no exact {p}x{p + q} matrix L_rows (one row per phi_i, "
+            f"{p} z columns" + (f" then {q} w columns)" if q else ")"),
+        )
+    claims = [
+        [_parse_fraction(v, f"L_rows[{i}][{j}]") for j, v in enumerate(row)]
+        for i, row in enumerate(rows)
+    ]
+    if q and w_bound is None:
+        ck.require("sector_bound_w", False, "the remainder depends on w but no disturbance_bound")
+    wmax = sp.sympify(w_bound) if q else sp.Integer(0)
+    box = Box(
+        tuple(z) + tuple(w),
+        tuple(-b for b in dyn.bounds) + (-wmax,) * q,
+        tuple(dyn.bounds) + (wmax,) * q,
+    )
+    phi = dyn.phi
+    Lz = _confirm_rows(ck, "sector_bound", "L", "z", phi, z, [r[:p] for r in claims], box)
+    Lw = (
+        _confirm_rows(ck, "sector_bound_w", "Lw", "w", phi, w, [r[p:] for r in claims], box)
+        if q
+        else tuple(() for _ in range(p))
+    )
+    return dataclasses.replace(
+        dyn,
+        rows=(Lz, Lw),
+        sector=max((v for row in Lz + Lw for v in row), default=Fraction(0)),
+        w_bound=_rational_below(wmax) if q else None,
+    )
+
+
+def _rational_below(value: sp.Expr) -> Fraction:
+    """A rational <= value, exact for rationals (wbar <= it implies wbar <= value)."""
+    if value.is_Rational:
+        return Fraction(int(value.p), int(value.q))
+    return Fraction(math.nextafter(float(value), -math.inf))
+
+
+def _confirm_rows(
+    ck: _Checker, key: str, name: str, var: str, phi: sp.Matrix, variables: list, claims, box
+) -> tuple[tuple[Fraction, ...], ...]:
+    """Every claimed entry >= the recomputed sound bound of sup |d phi_i / d v_j| (one record;
+    the first failing entry is named with both numbers)."""
+    from romsynth.bounds import sup_abs
+
+    def bound(expr: sp.Expr, label: str, rel_tol: float):
+        return sup_abs(
+            expr,
+            box,
+            quantity=label,
+            time_limit=VERIFY_TIME,
+            max_boxes=VERIFY_BOXES,
+            rel_tol=rel_tol,
+        )
+
+    bounded, zeros, worst = 0, 0, None
+    for i, e in enumerate(phi):
+        for j, s in enumerate(variables):
+            claim = claims[i][j]
+            entry = f"{name}[{i},{j}] (d phi_{i} / d {s.name})"
+            d = sp.diff(e, s)
+            d = sp.expand(d) if d.is_polynomial(*box.symbols) else d
+            if d == 0:
+                if claim != 0:
+                    ck.require(
+                        key,
+                        False,
+                        f"{entry}: the derivative is identically 0, so the entry is recorded "
+                        f"0, but the certificate claims {float(claim):.6g}",
+                    )
+                zeros += 1
+                continue
+            result = bound(d, entry, 1e-3)
+            if result.upper is None or Fraction(result.upper) > claim:
+                result = bound(d, entry, 1e-7)  # tighter before rejecting a close claim
+            upper = result.upper
+            holds = upper is not None and Fraction(upper) <= claim
+            if not holds and claim == 0 and sp.simplify(d) == 0:
+                zeros += 1  # identically 0 once simplified: 0 is exact
+                continue
+            if not holds:
+                if result.lower is not None and result.lower > float(claim):
+                    why = (
+                        f"violated: |d phi_{i} / d {s.name}| reaches {result.lower:.6g} at "
+                        f"{tuple(round(v, 6) for v in result.witness)}"
+                    )
+                else:
+                    why = f"not confirmed: the sound bound is {upper}"
+                ck.require(
+                    key,
+                    False,
+                    f"{entry}: claimed {float(claim):.6g}, recomputed sound bound "
+                    f"{'none' if upper is None else f'{upper:.6g}'} ({why})",
+                )
+            bounded += 1
+            ratio = Fraction(upper) / claim if claim else Fraction(0)
+            if worst is None or ratio > worst[0]:
+                worst = (ratio, entry, upper, claim)
+    detail = (
+        f"re-bounded entry by entry: {bounded} entries sup |d phi_i / d {var}_j| "
+        f"<= claimed {name}_ij"
+        + (f", {zeros} identically 0 (claimed 0)" if zeros else "")
+        + (
+            f"; closest {worst[1]}: {worst[2]:.6g} <= {float(worst[3]):.6g}"
+            if worst is not None
+            else ""
+        )
+    )
+    ck.record(key, True, detail)
+    return tuple(tuple(row) for row in claims)
+
+
 def _exact_left_solve(rhs: sp.Matrix, basis: sp.Matrix) -> sp.Matrix:
     """X with X basis = rhs, via the pseudo-inverse of basis (full row rank), checked."""
     X = rhs * basis.T * (basis * basis.T).inv()
@@ -559,6 +716,15 @@ def _check_matrices(ck: _Checker, model: SymbolicModel, bound_sector: bool = Tru
         )
     kind = ck.cert.disturbance.get("kind")
     ck.require("disturbance", kind == dyn.kind, f"w = {dyn.kind} (certificate: {kind})")
+    if ck.negative and "vanishes" not in ck.cert.disturbance:
+        # certify records it with the bounds, after the stages a negative verdict can stop at
+        ck.record(
+            "w_vanishes",
+            True,
+            ("w = J_kappa d vanishes: d = 0 proved" if dyn.vanishes else "w does not vanish")
+            + " (recomputed; not recorded by a run that stopped before the bounds)",
+        )
+        return dyn
     claimed = bool(ck.cert.disturbance.get("vanishes"))
     ck.require(
         "w_vanishes",
@@ -608,7 +774,22 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
     A, C = _flint(dyn.A), _flint(dyn.C)
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
     top = A.transpose() * P + P * A + P * _fq(lam)
-    if dyn.sector:
+    form = "[[A'P + PA + lambda P, PE], [E'P, -gamma I]]"
+    if dyn.rows is not None:
+        M, taus = _row_sector_matrix(ck, dyn, P, top, gamma)
+        form = (
+            "the row-wise sector LMI "
+            + (
+                "[[A'P + PA + lambda P + Dz, P], [P, -diag(tau)]]"
+                if M.nrows() == 2 * P.nrows()
+                else "[[A'P + PA + lambda P + Dz, PE, P], [E'P, Dw - gamma I, 0], "
+                "[P, 0, -diag(tau)]]"
+            )
+            + " (tau = "
+            + ", ".join(f"{float(t):.6g}" for t in taus)
+            + ")"
+        )
+    elif dyn.sector:
         M = _sector_matrix(ck, dyn, P, top, gamma)
     elif dyn.vanishes:
         M = top
@@ -623,7 +804,7 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
     ck.require(
         "lyap2",
         ok,
-        f"[[A'P + PA + lambda P, PE], [E'P, -gamma I]] <= -{float(m2):.3g} I with lambda = "
+        f"{form} <= -{float(m2):.3g} I with lambda = "
         f"{float(lam):.6g}, gamma = {float(gamma):.6g} (exact minors"
         + ("" if ok else f"; leading minor {index} is not positive")
         + ")",
@@ -796,6 +977,65 @@ def _sector_matrix(ck: _Checker, dyn: _Dynamics, P: fmpq_mat, top: fmpq_mat, gam
     return _block(left, column, column.transpose(), corner)
 
 
+def _row_sector_matrix(
+    ck: _Checker, dyn: _Dynamics, P: fmpq_mat, top: fmpq_mat, gamma: Fraction
+) -> tuple[fmpq_mat, list[Fraction]]:
+    """[[top + Dz, PE, P], [E'P, Dw - gamma I, 0], [P, 0, -diag(tau)]] (row-wise S-procedure).
+
+    phi_i^2 <= (sum_j L_ij |z_j| + sum_k Lw_ik |w_k|)^2 <= m_i (sum_j L_ij^2 z_j^2 +
+    sum_k Lw_ik^2 w_k^2) by Cauchy-Schwarz, m_i the number of non-zero entries of row i, so
+    Dz = diag_j(sum_i tau_i m_i L_ij^2) and Dw = diag_k(sum_i tau_i m_i Lw_ik^2), built from
+    the confirmed entries and the certificate's exact multipliers (lyap2's ``taus``).
+    """
+    Lz, Lw = dyn.rows
+    p = P.nrows()
+    condition = ck.cert.condition("lyap2")
+    text = (condition.exact if condition else {}).get("taus")
+    parts = [t.strip() for t in text.split(",")] if isinstance(text, str) else []
+    if len(parts) != p:
+        ck.require(
+            "sector_multipliers",
+            False,
+            f"the certificate records {len(parts)} exact multipliers tau_i for {p} rows of phi",
+        )
+    taus = [_parse_fraction(t, "tau") for t in parts]
+    negative = [i for i, t in enumerate(taus) if t < 0]
+    ck.require(
+        "sector_multipliers",
+        not negative,
+        f"{p} exact multipliers tau_i >= 0, one per row of phi (S-procedure)"
+        if not negative
+        else f"tau_{negative[0]} = {float(taus[negative[0]]):.6g} is negative",
+    )
+    weights = [sum(1 for v in Lz[i] + Lw[i] if v != 0) for i in range(p)]
+    dz = [
+        sum((taus[i] * weights[i] * Lz[i][j] ** 2 for i in range(p)), Fraction(0)) for j in range(p)
+    ]
+    top = top + _diagonal(dz)
+    corner = _diagonal([-t for t in taus])
+    q = 0 if dyn.vanishes else dyn.E.shape[1]
+    if any(len(row) not in (0, q) for row in Lw):
+        ck.require("sector_bound_w", False, f"Lw has columns for w but w has {q} components")
+    if q == 0:
+        return _block(top, P, P, corner), taus
+    dw = [
+        sum((taus[i] * weights[i] * Lw[i][k] ** 2 for i in range(p) if Lw[i]), Fraction(0))
+        for k in range(q)
+    ]
+    PE = P * _flint(dyn.E)
+    middle = _diagonal([v - gamma for v in dw])
+    left = _block(top, PE, PE.transpose(), middle)
+    column = fmpq_mat(
+        [[P[i, j] for j in range(p)] for i in range(p)] + [[fmpq(0)] * p for _ in range(q)]
+    )
+    return _block(left, column, column.transpose(), corner), taus
+
+
+def _diagonal(values: list[Fraction]) -> fmpq_mat:
+    n = len(values)
+    return fmpq_mat([[_fq(values[i]) if i == j else fmpq(0) for j in range(n)] for i in range(n)])
+
+
 def _block(a: fmpq_mat, b: fmpq_mat, c: fmpq_mat, d: fmpq_mat) -> fmpq_mat:
     rows = []
     for i in range(a.nrows()):
@@ -858,7 +1098,7 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
         )
         return claim
 
-    delta = _confirm_delta(ck, model, box, region, budget, sup_norm)
+    delta = _confirm_delta(ck, model, box, region, budget, sup_norm, dyn, rom_filter)
     a0 = a1 = a2 = Fraction(0)
     if ck.optional("A0") is not None:
         drifts = [
@@ -916,7 +1156,7 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
     return _Claims(delta, a0, a1, a2)
 
 
-def _confirm_delta(ck, model, box, region, budget, sup_norm) -> Fraction:
+def _confirm_delta(ck, model, box, region, budget, sup_norm, dyn, rom_filter) -> Fraction:
     claim = ck.optional("delta")
     if model.discrepancy.verdict.exact:
         ck.require(
@@ -940,7 +1180,7 @@ def _confirm_delta(ck, model, box, region, budget, sup_norm) -> Fraction:
     )
     d = sp.ImmutableMatrix(sp.Matrix(d).subs(on_y))
     if not d.free_symbols <= set(p.rom.states):
-        ck.require("bound_delta", False, "d depends on states outside pi(x): not re-boundable")
+        return _confirm_delta_on_z(ck, model, box, region, budget, sup_norm, dyn, rom_filter)
     result = sup_norm(d, box, region=region, **budget)
     holds = result.upper is not None and Fraction(result.upper) <= claim
     ck.require(
@@ -953,7 +1193,112 @@ def _confirm_delta(ck, model, box, region, budget, sup_norm) -> Fraction:
     return claim
 
 
+def _confirm_delta_on_z(ck, model, box, region, budget, sup_norm, dyn, rom_filter) -> Fraction:
+    """d reads FOM states outside pi(x): re-bound it over Y_cbar x {z'Pz <= beta_cap}.
+
+    Rebuilt here from the problem: x = Phi(y, z, r) by linsolve of pi(x) = y, T(x, r) = z
+    (the declared chart, re-checked invariant, substituted first), then r = kappa(y) and
+    r_ff = J_kappa(y) (f(y) + g(y) psi(x)), each identical form of kappa (the filter's
+    ``kappa_forms``/``jacobian_forms``) offered to the bounder. The set is the
+    certificate's exact P at the recorded level beta_cap (the bounder's exact rational
+    map of the unit ball covers it), and beta <= beta_cap is required, so Omega_beta lies in
+    the set over which delta is confirmed.
+    """
+    p = model.problem
+    claim = ck.optional("delta")
+    z = [sp.Symbol(f"_z{i}", real=True) for i in range(len(dyn.names))]
+    try:
+        inverse = _local_inverse(ck, p, dyn.T, z)
+    except (ValueError, TypeError) as exc:  # linsolve: no unique solution
+        ck.require(
+            "bound_delta",
+            False,
+            f"d depends on states outside pi(x) and x -> (pi(x), T(x, r)) cannot be inverted "
+            f"({exc}): delta cannot be re-bounded over Omega_beta",
+        )
+    d = model.discrepancy.closed_loop
+    if d is None:
+        ck.require("bound_delta", False, "d depends on the input of a black-box interface")
+    r = list(p.interface.reference)
+    r_ff = list(p.interface.feedforward or ())
+    psi = sp.Matrix(p.rom.control_projection).xreplace(inverse)
+    d = sp.Matrix(d).xreplace(inverse)
+    forms = []
+    for kappa, J in zip(rom_filter.kappa_forms, rom_filter.jacobian_forms, strict=True):
+        at = dict(zip(r, kappa, strict=True))
+        form = d
+        if r_ff:
+            ff = sp.Matrix(J) * (
+                sp.Matrix(p.rom.drift) + sp.Matrix(p.rom.actuation) * psi.xreplace(at)
+            )
+            form = form.xreplace(dict(zip(r_ff, ff, strict=True)))
+        forms.append(sp.ImmutableMatrix(form.xreplace(at)))
+    left = forms[0].free_symbols - set(p.rom.states) - set(z)
+    if left:
+        ck.require(
+            "bound_delta",
+            False,
+            f"d(Phi(y, z, kappa(y))) still depends on {sorted(map(str, left))}: not re-boundable",
+        )
+    alternatives = {"alternatives": forms[1:]} if len(forms) > 1 else {}
+    if not forms[0].free_symbols & set(z):  # the other states enter only through y
+        result = sup_norm(forms[0], box, region=region, **alternatives, **budget)
+        where = "Y_cbar (d(Phi(y, z, kappa(y))) does not depend on z)"
+    else:
+        cap = ck.optional("beta_cap")
+        if cap is None:
+            ck.require(
+                "bound_delta",
+                False,
+                "d depends on the error coordinates z but the certificate records no beta_cap "
+                "(the level of {z'Pz <= beta_cap} over which delta was bounded)",
+            )
+        beta = ck.constant("beta")
+        ck.require(
+            "beta_within_cap",
+            0 < cap and beta <= cap,
+            f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact): Omega_beta lies in "
+            "Y_cbar x {z'Pz <= beta_cap}"
+            if 0 < cap and beta <= cap
+            else f"beta = {float(beta):.6g} exceeds beta_cap = {float(cap):.6g} (or beta_cap "
+            "<= 0): delta was not bounded over all of Omega_beta",
+        )
+        P = _cert_matrix(ck, "P")
+        try:
+            result = sup_norm(
+                forms[0],
+                box,
+                region=region,
+                ellipsoid=(tuple(z), P, _rational(cap)),
+                **alternatives,
+                **budget,
+            )
+        except ValueError as exc:  # P not exactly symmetric positive definite, no map
+            ck.require("bound_delta", False, f"the ellipsoid z'Pz <= beta_cap is unusable: {exc}")
+        where = f"Y_cbar x {{z'Pz <= beta_cap = {float(cap):.6g}}} (exact P, exact rational map)"
+    if result.lower is not None and result.lower > float(claim) * (1 + 1e-12):
+        ck.require(
+            "bound_delta",
+            False,
+            f"the claimed delta = {float(claim):.6g} is violated: ||d|| reaches "
+            f"{result.lower:.6g} in {where} at {result.witness}",
+        )
+    holds = result.upper is not None and Fraction(result.upper) <= claim
+    ck.require(
+        "bound_delta",
+        holds,
+        f"re-bounded over {where}: sup ||d|| <= {result.upper:.6g} <= claimed {float(claim):.6g}"
+        if holds
+        else f"cannot confirm delta = {float(claim):.6g} over {where} (sound bound {result.upper})",
+    )
+    return claim
+
+
 # --------------------------------------------------------------------------- theorem
+_SQRT2_UPPER = Fraction(1414214, 1000000)  # 1.414214^2 = 2.0000012... > 2
+assert _SQRT2_UPPER * _SQRT2_UPPER > 2
+
+
 def _sqrt_upper(value: Fraction) -> Fraction:
     """A rational >= sqrt(value), exact for perfect squares."""
     if value <= 0:
@@ -987,7 +1332,9 @@ def _check_theorem(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, claims: _
     elif dyn.kind == "jkd":
         u0, u1 = claims.a2 * claims.delta, Fraction(0)
     else:
-        scale = Fraction(1) if dyn.kind == "rdot" else Fraction(3, 2)
+        # ||(rdot, r_ff)|| <= sqrt(2) max(||rdot||, ||r_ff||): any rational factor >= sqrt(2)
+        # is sound; a wbar built with 3/2 or with 1.414214 passes this check
+        scale = Fraction(1) if dyn.kind == "rdot" else _SQRT2_UPPER
         u0 = scale * (claims.a0 + claims.a2 * claims.delta)
         u1 = scale * claims.a1 / _sqrt_lower(rho)
     needed = u0 + u1 * _sqrt_upper(beta)

@@ -274,12 +274,17 @@ def _matrix_equation(name: str, record: dict) -> list[Block]:
     return blocks
 
 
+def _bound_text(bound: object) -> str:
+    """A declared coordinate bound, or the plain word when none was declared."""
+    return "none declared" if bound is None else str(bound)
+
+
 def _error_dynamics(inputs: ReportInputs) -> list[Block]:
     cert = inputs.certificate
     blocks: list[Block] = [Heading(3, "Error coordinates and the error dynamics")]
     if cert.error_coordinates:
         rows = tuple(
-            (c.get("name", ""), c.get("expr", ""), c.get("bound", ""))
+            (c.get("name") or "", c.get("expr") or "", _bound_text(c.get("bound")))
             for c in cert.error_coordinates
         )
         blocks.append(para("z = T(x, r, r_ff), each with its declared bound |z_i| <= bound:"))

@@ -182,7 +182,9 @@ class LocalOptions(LmiOptions):
     sector: Literal["norm", "rows"] = Field(
         default="norm",
         description="norm: ||phi|| <= L ||z|| (+ L_w ||w||); rows: |phi_i| <= sum_j L_ij |z_j| "
-        "(+ w terms), one S-procedure multiplier per row (tighter, more bounds)",
+        "(+ w terms) with L_ij = sup |d phi_i/d z_j|, one S-procedure multiplier per row (tighter "
+        "when rows couple few coordinates; looser for a polynomial remainder, which the norm "
+        "form bounds by its secant along [0, z]; more bounds)",
     )
 
 

@@ -286,7 +286,10 @@ def check_row_sector_solution(
         PE = exact.matmul(P, E_)
         middle = exact.scale(-gamma, exact.identity(q))
         for k in range(q):
-            middle[k][k] += sum((tau[i] * Ww[i][k] for i in range(p)), Fraction(0))
+            # a row without w entries (phi independent of w, E w still present) adds nothing
+            middle[k][k] += sum(
+                (tau[i] * Ww[i][k] for i in range(p) if k < len(Ww[i])), Fraction(0)
+            )
         zero = [[Fraction(0)] * p for _ in range(q)]
         M = exact.block(
             [[top, PE, P], [exact.transpose(PE), middle, zero], [P, exact.transpose(zero), corner]]
