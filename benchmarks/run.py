@@ -684,6 +684,7 @@ def write_markdown(result: dict, path: Path) -> None:
         )
     lines.append("")
     lines += _sos_markdown(result.get("sos") or {})
+    lines += _bound_methods_markdown(result.get("bound_methods"))
     lines += _tightness_markdown(result.get("tightness") or {})
     lines += _latency_markdown(result.get("filter_latency") or {})
     lines += _simulation_markdown(result.get("simulation") or {})
@@ -696,6 +697,8 @@ def write_markdown(result: dict, path: Path) -> None:
 
 def _sos_markdown(sos: dict) -> list[str]:
     lines = ["## SOS layer against SumOfSquares.py and Drake", ""]
+    if not sos:
+        return lines + ["Not run in this invocation (--only).", ""]
     if sos.get("error"):
         return lines + [f"Not run: {sos['error']}", ""]
     try:
@@ -705,8 +708,27 @@ def _sos_markdown(sos: dict) -> list[str]:
     return lines + markdown(sos) + [""]
 
 
+def _bound_methods_markdown(rows) -> list[str]:
+    lines = [
+        "## Sound bound methods side by side",
+        "",
+        "`benchmarks/bound_methods.py`: each method's sound upper bound (its ratio to the "
+        "sampled value, its seconds) on the same function and domain. On the ellipsoid rows "
+        "the bounding-box column bounds a larger set: its ratio is what bounding the box "
+        "around Omega instead of Omega costs.",
+        "",
+    ]
+    if not isinstance(rows, list):
+        return lines + [f"Not run: {(rows or {}).get('error', 'no result')}", ""]
+    from bound_methods import markdown
+
+    return lines + markdown(rows) + [""]
+
+
 def _tightness_markdown(tight: dict) -> list[str]:
     lines = ["## Tightness", ""]
+    if not tight:
+        return lines + ["Not run in this invocation (--only).", ""]
     if tight.get("error"):
         return lines + [f"Not run: {tight['error']}", ""]
     try:
@@ -766,7 +788,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="one run each, small sizes")
     parser.add_argument(
         "--only",
-        default="certify,cli,lmi,sos,tightness,latency,simulation",
+        default="certify,cli,lmi,sos,bounds,tightness,latency,simulation",
         help="comma-separated parts to run (default: all)",
     )
     args = parser.parse_args()
@@ -827,6 +849,11 @@ def main() -> int:
         from sos_compare import run as sos_run
 
         result["sos"] = _guarded("sos_compare", sos_run, quick)
+    if "bounds" in parts:
+        print("bound methods", flush=True)
+        from bound_methods import run as bounds_run
+
+        result["bound_methods"] = _guarded("bound_methods", bounds_run)
     if "tightness" in parts:
         print("tightness", flush=True)
         from tightness import run as tight_run

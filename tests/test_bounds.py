@@ -513,3 +513,16 @@ def test_random_expression_trees_are_enclosed(expr, box, affine, data):
     exact = mpmath.mpf(sp.Float(value, 50)._mpf_)
     slack = mpmath.mpf(10) ** -30 * max(1, abs(exact))  # evalf's own 50-digit rounding
     assert lo - slack <= exact <= hi + slack
+
+
+def test_an_even_side_is_split_even_when_its_linear_score_is_zero():
+    """z1**4 - z1**2 z2**2 + z2**4 on [-1, 1]^2: sup 1 (at the corners and the axes' ends).
+
+    Over a side that is symmetric about 0 the affine form has no linear term in z1, so a
+    gradient score alone never splits it and the bound stays at 2 (a regression that was
+    caught by benchmarks/bound_methods.py).
+    """
+    z1, z2 = sp.symbols("z1 z2", real=True)
+    res = sup(z1**4 - z1**2 * z2**2 + z2**4, Box((z1, z2), (-1.0, -1.0), (1.0, 1.0)))
+    assert res.converged
+    assert 1.0 <= res.rigorous <= 1.001

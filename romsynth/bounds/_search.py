@@ -36,6 +36,7 @@ _BATCH = 64  # box centres evaluated per vectorised float call
 # With ``prune_forms``, identical forms (``alternatives``) that were finite but not
 # competitive on a box are skipped on its sub-boxes (any subset of the forms gives a
 # rigorous enclosure); every form is evaluated again at depths that are multiples of this.
+_MAX_ASPECT = 4.0  # the widest side at most this many times the side split by score
 _REFRESH_FORMS = 4
 # Enclose-and-cut passes on a box that straddles a region boundary (Region.check).
 _CUT_PASSES = 3
@@ -471,14 +472,23 @@ class _BranchAndBound:
         self.visit(right_lower, node.upper, node.depth + 1, node.known, node.forms)
 
     def split_dimension(self, node: _Node) -> int:
-        """Largest ``width * |gradient|`` inside the region, else the widest side."""
+        """Largest ``width * |gradient|`` inside the region, else the widest side.
+
+        The score is the affine form's linear coefficient: it is 0 for a side over which the
+        function is even about the midpoint (``z**4`` on ``[-1, 1]``), whose error then sits
+        in the non-linear remainder that only a split of that side reduces. So a side is
+        never left more than ``_MAX_ASPECT`` times wider than the one the score picks.
+        """
         widths = [b - a for a, b in zip(node.lower, node.upper, strict=True)]
         dims = range(len(widths))
+        widest = max(dims, key=lambda i: widths[i])
         scores = node.scores
         usable = node.inside and scores is not None and all(map(math.isfinite, scores))
         if usable and max(scores) > 0:
-            return max(dims, key=lambda i: scores[i])
-        return max(dims, key=lambda i: widths[i])
+            best = max(dims, key=lambda i: scores[i])
+            if widths[widest] <= _MAX_ASPECT * widths[best]:
+                return best
+        return widest
 
     def too_small(self, node: _Node) -> bool:
         widths = [b - a for a, b in zip(node.lower, node.upper, strict=True)]
