@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from romsynth.certificate import Certificate
-from romsynth.certify import certify
+from romsynth.certify import CertifyOptions, certify
 from romsynth.cli import main
 from romsynth.model import derive_model
 from romsynth.spec import load_problem, load_problem_text
@@ -188,7 +188,8 @@ def test_small_gain_failure_names_both_numbers() -> None:
         ),
         ("  kg: 0.5 ", "  kg: 20 "),
     )
-    cert = _certify_text(text)
+    # two region candidates suffice: the small-gain factor fails on every region
+    cert = certify(load_problem_text(text, "variant.yaml"), CertifyOptions(candidates=2))
     assert cert.status == "not_certified"
     condition = cert.condition("beta_fixed_point")
     assert not condition.holds and "small-gain failure" in condition.detail

@@ -49,16 +49,32 @@ def test_quaternion_norm_is_conserved() -> None:
     assert np.max(np.abs(norm - 1)) < 1e-7
 
 
-def test_quadrotor_alpha_sweep_reproduces_the_papers_figure_2() -> None:
+def _quadrotor_sweep(alphas: list[float]):
     problem = load_problem(PROBLEMS / "quadrotor.yaml")
-    runs = run_sweep(problem, [2.0, 1.0, 0.5], Overrides(horizon=12.0))
-    by_alpha = {run.alpha: run for run in runs}
-    assert by_alpha[2.0].trajectory.min_h < 0  # too large an alpha breaks safety
-    assert by_alpha[1.0].trajectory.min_h > 0 and by_alpha[0.5].trajectory.min_h > 0
-    for run in runs:  # the exact route refuses the quadrotor: the certified range is empty
+    runs = run_sweep(problem, alphas, Overrides(horizon=12.0))
+    for run in runs:  # the quadrotor is not certified: the certified range is empty
         assert not run.certified and run.c is None
         # the certificate never contradicts the simulation (vacuous when not certified)
         assert run.summary()["within_guarantee"] is None
+    return {run.alpha: run for run in runs}
+
+
+def test_quadrotor_alpha_sweep_reproduces_the_papers_figure_2() -> None:
+    """alpha = 2 cuts into the cylinder, alpha = 1 stays clear (numbers in the problem file).
+
+    Both fail the local route's precondition at once (-2 max Re eig A = 1 <= alpha), so the
+    certify step is cheap; alpha = 0.5, which reaches the sector bounds, is the slow test below.
+    """
+    by_alpha = _quadrotor_sweep([2.0, 1.0])
+    assert by_alpha[2.0].trajectory.min_h < 0  # too large an alpha breaks safety
+    assert by_alpha[1.0].trajectory.min_h > 0
+
+
+@pytest.mark.slow
+def test_quadrotor_small_alpha_is_safe_but_not_certified() -> None:
+    """alpha = 0.5 (min h = 3.955 in the problem file): safe, and the local route's sector
+    bound (about 2 min here) is far above what the LMI tolerates: not certified."""
+    assert _quadrotor_sweep([0.5])[0.5].trajectory.min_h > 0
 
 
 def test_simulate_cli_json_lines(tmp_path, capsys) -> None:
