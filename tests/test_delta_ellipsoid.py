@@ -71,12 +71,15 @@ def test_drag_problem_is_certified_with_the_analytic_delta(written) -> None:
     assert analytic * (1 - 1e-9) <= delta.value <= 1.01 * analytic  # sound, and within 1 %
     assert delta.lower is not None and delta.lower <= analytic * (1 + 1e-9)
     assert delta.ratio is not None and delta.ratio >= 1
-    # the bound over the box |e| <= sqrt(beta_cap (P^-1)_11) is never smaller (equal here:
-    # one error coordinate, the ellipsoid is an interval)
+    # the bound over the box |e| <= sqrt(beta_cap (P^-1)_11) has the same supremum here (one
+    # error coordinate: the ellipsoid is an interval); both are sound bounds that stop within
+    # the bounder's relative tolerance (1 %) of it, at points that depend on the time budget,
+    # so neither is always the smaller one
     condition = cert.condition("bound_delta")
     assert condition.holds and condition.label == "interval"
     box = float(Fraction(condition.exact["box_bound"]))
-    assert delta.value <= box * (1 + 1e-9)
+    assert analytic * (1 - 1e-9) <= box <= 1.01 * analytic
+    assert delta.value <= box * 1.01
     assert box <= CD * (0.9 + w) ** 2  # |kappa| < 0.9 on the workspace
     # Omega_beta lies in the set over which delta was bounded
     assert _exact(cert, "beta") <= _exact(cert, "beta_cap")
