@@ -23,7 +23,7 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from romsynth import __version__, exact
+from romsynth import __version__, exact, explain
 from romsynth import theorem as thm
 from romsynth.certificate import Certificate, Condition, Quantity, status_of, status_sentence
 from romsynth.model import SymbolicModel, derive_model
@@ -217,10 +217,7 @@ def _finish(run: _Run) -> Certificate:
         status=status,
         summary=status_sentence(status, conditions),
         guarantee=run.guarantee if status == "certified" else _no_guarantee(run, status),
-        scope=(
-            "for every start state in W = {B + c >= 0} intersected with Omega_beta, for as long as "
-            "pi(x(t)) stays in the workspace box Y"
-        ),
+        scope=explain.SCOPE,
         conditions=conditions,
         constants=tuple(run.constants),
         matrices=run.matrices,
@@ -477,7 +474,7 @@ def _row_sector(run: _Run, dynamics) -> None:
             "certification doc, section 3 (S-procedure, one multiplier per row)",
             ok,
             "interval" if ok else "sampled",
-            value=largest,
+            value=exact.to_fraction(float(largest)),
             detail=(
                 f"{len(entries)} entries bounded, largest {largest:.6g}"
                 + (
@@ -530,7 +527,7 @@ def _sector_condition(run: _Run, q: Quantity, qw: Quantity | None) -> None:
             "certification doc, section 3 (S-procedure)",
             ok,
             label,
-            value=q.value,
+            value=_exact_of(q),
             detail=detail,
         )
     )
@@ -1733,7 +1730,7 @@ def _delta_condition(q: Quantity, outcome: _Outcome, boxed: float | None) -> Con
         "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
         ok,
         q.label,
-        value=q.value,
+        value=_exact_of(q),
         detail=detail,
         exact=exact_record,
     )
@@ -1770,8 +1767,8 @@ def _cap_condition(outcome: _Outcome) -> Condition:
         "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
         beta <= cap,
         "symbolic",
-        value=float(beta),
-        margin=float(cap - beta),
+        value=beta,
+        margin=cap - beta,
         detail=f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact rationals)",
         exact={"beta": exact.fraction_text(beta), "beta_cap": exact.fraction_text(cap)},
     )
@@ -1786,8 +1783,8 @@ def _separation_condition(bounds: _Bounds) -> Condition:
         "eq. (issf-rom)",
         ok,
         q.label,
-        value=q.value,
-        margin=q.value,
+        value=_exact_of(q),
+        margin=_exact_of(q),
         detail=(
             f"inf over Y_c (cbar = {bounds.cbar:.4g}) of max(||L_g h||^2, -b) = "
             f"{_fmt(q.value)} > 0, and phi(u) > max(0, u) for the smooth filter kind"
@@ -1798,6 +1795,11 @@ def _separation_condition(bounds: _Bounds) -> Condition:
     )
 
 
+def _exact_of(q: Quantity) -> Fraction | float | None:
+    """A quantity's value as its exact twin when it has one (the record keeps both)."""
+    return Fraction(q.exact) if q.exact is not None and q.value is not None else q.value
+
+
 def _bound_condition(q: Quantity) -> Condition:
     ok = q.value is not None
     return Condition(
@@ -1806,7 +1808,7 @@ def _bound_condition(q: Quantity) -> Condition:
         "certification doc, section 4",
         ok,
         q.label,
-        value=q.value,
+        value=_exact_of(q),
         detail=(
             f"sound bound {q.value:.6g}, sampled {q.lower:.6g}, ratio {q.ratio:.4g}"
             if ok and q.label == "interval" and q.lower is not None and q.ratio is not None
@@ -1820,8 +1822,18 @@ def _gram_record(proof) -> dict[str, object]:
         "basis": [list(m) for m in proof.basis],
         "exact": [[exact.fraction_text(Fraction(v)) for v in row] for row in proof.gram or []],
         "method": proof.method,
-        "margin": exact.fraction_text(Fraction(proof.margin)),
+        "margin": exact.fraction_text(_gram_margin(proof)),
     }
+
+
+def _gram_margin(proof) -> Fraction:
+    """The proved m with G >= m I for the recorded Gram matrix G itself (the margin shown),
+    as close to lambda_min(G) as the exact check allows; 0 for a singular G."""
+    if not proof.gram:
+        return Fraction(0)
+    G = [[Fraction(v) for v in row] for row in proof.gram]
+    found = exact.prove_positive_semidefinite_with_margin(G)
+    return found.margin if found.holds else Fraction(0)
 
 
 def _record_sos(run: _Run, dynamics, outcome: _Outcome) -> None:
@@ -1860,14 +1872,13 @@ def _record_sos(run: _Run, dynamics, outcome: _Outcome) -> None:
             "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2 on D",
             check.lyap2.holds and all(m.holds for m in check.multipliers),
             "sdp+check",
-            value=float(check.decay),
-            margin=float(check.lyap2.margin),
+            value=check.decay,
+            margin=_gram_margin(check.lyap2),
             detail=f"{how}; exact Gram checks ({methods}), lambda_min >= "
-            f"{float(check.lyap2.margin):.3g}",
+            f"{float(_gram_margin(check.lyap2)):.3g}",
             exact={
                 "lambda": exact.fraction_text(check.decay),
                 "gamma": exact.fraction_text(check.gamma),
-                "margin": exact.fraction_text(Fraction(check.lyap2.margin)),
             },
         )
     )
@@ -1878,8 +1889,8 @@ def _record_sos(run: _Run, dynamics, outcome: _Outcome) -> None:
             "eq. (lyap1)",
             check.lyap1.holds and check.lyap1_matrix.holds,
             "sdp+check",
-            value=float(check.rho),
-            margin=float(check.lyap1_matrix.margin),
+            value=check.rho,
+            margin=check.lyap1_matrix.margin,
             detail=f"exact Gram check of V - z'Pz ({check.lyap1.method}); "
             f"P - rho C'C >= {float(check.lyap1_matrix.margin):.3g} I",
             exact={
@@ -1925,8 +1936,8 @@ def _record_lmi(run: _Run, outcome: _Outcome) -> None:
             "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2",
             check.lyap2.holds,
             "sdp+check",
-            value=float(check.decay),
-            margin=float(check.lyap2.margin),
+            value=check.decay,
+            margin=Fraction(check.lyap2.margin),
             detail=f"answered by {solver}; exact check: <= -{float(check.lyap2.margin):.3g} I",
             exact={
                 "lambda": exact.fraction_text(check.decay),
@@ -1943,8 +1954,8 @@ def _record_lmi(run: _Run, outcome: _Outcome) -> None:
             "eq. (lyap1)",
             check.lyap1.holds,
             "sdp+check",
-            value=float(check.rho),
-            margin=float(check.lyap1.margin),
+            value=check.rho,
+            margin=check.lyap1.margin,
             detail=f"exact check: >= {float(check.lyap1.margin):.3g} I",
             exact={
                 "rho": exact.fraction_text(check.rho),
@@ -1968,8 +1979,8 @@ def _record_theorem(run, rom_filter, dynamics, bounds, outcome, cbar, closed, ca
             "Definition 1",
             beta.feasible,
             label,
-            value=None if beta.beta is None else float(beta.beta),
-            margin=None if not beta.feasible else float(beta.beta - outcome.iota / check.decay),
+            value=beta.beta,
+            margin=None if not beta.feasible else beta.beta - outcome.iota / check.decay,
             detail=beta.reason
             or (
                 f"beta = {float(beta.beta):.6g} > iota/lambda = "
@@ -1990,8 +2001,8 @@ def _record_theorem(run, rom_filter, dynamics, bounds, outcome, cbar, closed, ca
             "eq. (gain-conditions)",
             gain >= 0,
             "symbolic",
-            value=float(check.decay),
-            margin=float(gain),
+            value=check.decay,
+            margin=gain,
             detail=(
                 f"lambda = {float(check.decay):.6g}, alpha = {float(alpha):.6g}, eps = "
                 f"{float(eps):.6g}, mu = {float(mu):.6g}, rho = 1"
@@ -2006,8 +2017,8 @@ def _record_theorem(run, rom_filter, dynamics, bounds, outcome, cbar, closed, ca
             "certification doc, section 2",
             closed,
             label,
-            value=float(c),
-            margin=cbar - float(c),
+            value=c,
+            margin=exact.to_fraction(float(cbar)) - c,
             detail=(
                 f"c = {float(c):.6g} <= cbar = {cbar:.6g}"
                 if closed
@@ -2093,9 +2104,10 @@ def _start_condition(run: _Run, rom_filter, outcome: _Outcome, c: Fraction, mu: 
             "Theorem 2",
             ok,
             "interval",
-            value=float(b_plus_c),
-            margin=float(min(b_plus_c, beta - v0)),
+            value=b_plus_c,
+            margin=min(b_plus_c, beta - v0),
             detail=detail,
+            exact={"h0_lower": exact.fraction_text(h_low), "V0_upper": exact.fraction_text(v0)},
         )
     )
 
@@ -2166,8 +2178,8 @@ def _domain_condition(run: _Run, dynamics, outcome: _Outcome) -> None:
             ok = False
             break
         reach = beta * Pinv_diag[i]
-        ratio = float(sp.sqrt(reach) / bound)
-        ok = ok and reach <= bound**2
+        ratio = exact.to_fraction(sp.Rational(reach / sp.Rational(bound) ** 2))
+        ok = ok and ratio <= 1
         if worst is None or ratio > worst[1]:
             worst = (name, ratio)
     run.add(
@@ -2180,7 +2192,10 @@ def _domain_condition(run: _Run, dynamics, outcome: _Outcome) -> None:
             value=None if worst is None else worst[1],
             detail=""
             if worst is None
-            else (f"largest reach / bound = {worst[1]:.4g} (coordinate {worst[0]})"),
+            else (
+                f"largest beta (P^-1)_ii / bound_i^2 = {float(explain.round_up(worst[1])):.6g} "
+                f"(coordinate {worst[0]}; at most 1 means inside)"
+            ),
         )
     )
     w_box = _w_box(dynamics)
@@ -2192,8 +2207,8 @@ def _domain_condition(run: _Run, dynamics, outcome: _Outcome) -> None:
                 "mean value theorem on D x W (certification doc, section 3)",
                 outcome.wbar <= w_box,
                 "interval",
-                value=float(outcome.wbar),
-                margin=float(w_box - outcome.wbar),
+                value=outcome.wbar,
+                margin=w_box - outcome.wbar,
                 detail=f"wbar = {float(outcome.wbar):.6g}, w_bound = {float(w_box):.6g}",
             )
         )
@@ -2261,46 +2276,10 @@ def _beta_rule(outcome: _Outcome) -> str:
 
 
 def _guarantee(run: _Run, rom_filter, c: Fraction, mu: Fraction, cbar: float) -> None:
-    cval = float(c)
-    run.guarantee = (
-        f"h(pi(x(t))) >= -{cval:.6g} for all t >= 0"
-        if cval > 0
-        else "h(pi(x(t))) >= 0 for all t >= 0 (no inflation: c = 0)"
-    )
-    p = run.problem
-    radii = _obstacle_scales(p)
-    if cval > 0 and radii:
-        smallest = min(radii)
-        if cval >= 0.5 * smallest:
-            run.notes.append(
-                f"weak certificate: the inflation c = {cval:.4g} is at least half of the "
-                f"smallest obstacle scale r_o^2 = {smallest:.4g}: the guarantee allows deep "
-                "penetration"
-            )
-    if len(p.safety.constraints) > 1:
-        run.notes.append(
-            f"several constraints are combined by log-sum-exp; the guarantee is on the "
-            f"combined h, which under-approximates min_i h_i by at most "
-            f"{float(run.model.undercut):.4g}"
-        )
+    run.guarantee = explain.guarantee_sentence(c)
+    run.notes.extend(explain.certificate_notes(run.problem, run.model.undercut, c))
 
 
-def _obstacle_scales(p: Problem) -> list[float]:
-    """-min h_i over the workspace for disc-like constraints (h = ||y - o||^2 - r^2): r^2."""
-    out = []
-    for con in p.safety.constraints:
-        const = sp.Poly(con.h, *p.rom.states) if con.h.is_polynomial(*p.rom.states) else None
-        if const is not None and const.total_degree() == 2:
-            grad = [sp.diff(con.h, s) for s in p.rom.states]
-            sol = sp.solve(grad, p.rom.states, dict=True)
-            if sol:
-                value = float(con.h.subs(sol[0]))
-                if value < 0:
-                    out.append(-value)
-    return out
-
-
-# ----------------------------------------------------------------------- empirical route
 def _empirical(run: _Run, rom_filter) -> None:
     """The paper's Remark: lambda and iota fitted on simulations; labelled empirical."""
     from romsynth.simulation import build_closed_loop
@@ -2511,11 +2490,7 @@ def _empirical_theorem(run, rom_filter, fit, bounds, cap, expressions, coord_bou
         )
     run.matrices["P"] = _matrix_record(P)
     _empirical_start(run, rom_filter, expressions, P, beta, c, mu)
-    run.guarantee = (
-        f"h(pi(x(t))) >= -{float(c):.6g} for all t >= 0"
-        if c > 0
-        else "h(pi(x(t))) >= 0 for all t >= 0 (no inflation: c = 0)"
-    )
+    run.guarantee = explain.guarantee_sentence(c)
 
 
 def _empirical_start(run: _Run, rom_filter, expressions, P, beta, c, mu) -> None:

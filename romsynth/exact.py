@@ -136,9 +136,12 @@ class DefinitenessProof:
 def _prove_pd_shift(m: RationalMatrix, estimate: float, sign: int) -> DefinitenessProof:
     n = len(m)
     signed = scale(Fraction(sign), m)
-    candidates = [estimate / 2, estimate / 8, estimate / 64] if estimate > 0 else []
+    # the margin recorded is the proved one, as close to the floating-point estimate as the
+    # exact check allows (verify compares it with its own estimate: a margin shown is the margin)
+    factors = (1 - 1e-7, 1 - 1e-5, 1 - 1e-3, 1 / 2, 1 / 8, 1 / 64)
+    candidates = [estimate * f for f in factors] if estimate > 0 else []
     for value in candidates:
-        margin = Fraction(value).limit_denominator(10**12)
+        margin = Fraction(value).limit_denominator(10**15)
         if margin <= 0:
             continue
         shifted = add(signed, scale(-margin, identity(n)))

@@ -50,6 +50,7 @@ from romsynth.certificate import Certificate
 from romsynth.errors import ProblemError
 from romsynth.model import SymbolicModel, derive_model
 from romsynth.spec.build import load_problem_bytes
+from romsynth.verify import claims
 
 __all__ = ["Check", "VerifyReport", "verify"]
 
@@ -64,6 +65,7 @@ class Check:
     key: str
     holds: bool
     detail: str
+    field: str = ""  # the JSON path of the certificate field at fault, when one is
 
 
 @dataclass(frozen=True)
@@ -91,21 +93,27 @@ class _Checker:
         self.checks: list[Check] = []
         self.negative = False
 
-    def record(self, key: str, holds: bool, detail: str) -> bool:
-        check = Check(key, bool(holds), detail)
+    def record(self, key: str, holds: bool, detail: str, field: str = "") -> bool:
+        check = Check(key, bool(holds), detail, field)
         self.checks.append(check)
-        self.progress(f"  [{'holds' if holds else 'FAILS':5}] {key:24} {detail}")
+        where = f" [{field}]" if field and not holds else ""
+        self.progress(f"  [{'holds' if holds else 'FAILS':5}] {key:24} {detail}{where}")
         return check.holds
 
-    def require(self, key: str, holds: bool, detail: str) -> None:
-        if not self.record(key, holds, detail):
+    def require(self, key: str, holds: bool, detail: str, field: str = "") -> None:
+        if not self.record(key, holds, detail, field):
             raise _Failed
 
     # -- constants from the certificate -----------------------------------------------
     def constant(self, name: str) -> Fraction:
         q = self.cert.constant(name)
         if q is None or q.exact is None:
-            self.require(f"constant_{name}", False, f"the certificate has no exact {name}")
+            self.require(
+                f"constant_{name}",
+                False,
+                f"the certificate has no exact {name}",
+                f"constants[{name}].exact",
+            )
         return _parse_fraction(q.exact, name)
 
     def optional(self, name: str) -> Fraction | None:
@@ -179,6 +187,8 @@ def _run(ck: _Checker) -> None:
             else f"!= certificate {cert.problem_sha256[:16]}..."
         ),
     )
+    claims.check_twins(ck)
+    claims.check_status(ck)
     if cert.status == "not_certified" and cert.route in ("lmi", "local", "sos"):
         _run_negative(ck)
         return
@@ -193,15 +203,17 @@ def _run(ck: _Checker) -> None:
         cert.route in ("lmi", "local", "sos"),
         f"route '{cert.route}' (this checker handles lmi, local and sos)",
     )
+    claims.check_labels(ck)
     problem = _with_interface(ck, load_problem_bytes(ck.raw, ck.problem_path))
     model = derive_model(problem)
-    _finite_constants(ck)
+    claims.check_hypotheses(ck, problem, model.discrepancy.verdict.exact)
     dyn = _check_matrices(ck, model, bound_sector=cert.route != "sos")
     P = _check_sos(ck, dyn) if cert.route == "sos" else _check_lmis(ck, model, dyn)
-    bounds = _check_bounds(ck, model, dyn)
-    _check_theorem(ck, model, dyn, bounds)
-    _check_start(ck, model, dyn, P)
+    c = _check_theorem(ck, model, dyn, _claimed_bounds(ck))
+    claims.check_sentences(ck, problem, model.undercut, c)
     _check_domain(ck, dyn, P)
+    _check_bounds(ck, model, dyn)
+    _check_start(ck, model, dyn, P)
 
 
 def _run_negative(ck: _Checker) -> None:
@@ -298,13 +310,6 @@ def _with_interface(ck: _Checker, problem):
     )
     interface = dataclasses.replace(problem.interface, control=control)
     return dataclasses.replace(problem, interface=interface)
-
-
-def _finite_constants(ck: _Checker) -> None:
-    bad = [q.name for q in ck.cert.constants if q.value is None or not math.isfinite(q.value)]
-    ck.record(
-        "constants_finite", not bad, "every constant is finite" if not bad else f"not finite: {bad}"
-    )
 
 
 # ------------------------------------------------------------------- error dynamics
@@ -763,6 +768,41 @@ def _identity(n: int) -> fmpq_mat:
     return fmpq_mat([[fmpq(int(i == j)) for j in range(n)] for i in range(n)])
 
 
+#: A recorded margin must be within this relative distance of verify's own estimate of the
+#: best margin (the extreme eigenvalue): a margin shown is the margin, not a weaker number.
+MARGIN_REL_TOL = 2e-3
+
+
+def _margin_is_the_margin(
+    ck: _Checker, key: str, S: fmpq_mat, claimed: Fraction, field: str | None = None
+) -> None:
+    """The claimed margin m of S >= m I is (to MARGIN_REL_TOL) the smallest eigenvalue of S.
+
+    The exact check proves S - m I > 0, so m is at most the true margin; the floating-point
+    eigenvalue shows it is not much less. The value shown is then the value proved."""
+    import numpy as np
+
+    values = np.linalg.eigvalsh(
+        np.array([[float(S[i, j]) for j in range(S.ncols())] for i in range(S.nrows())])
+    )
+    best = float(values.min())
+    scale = float(np.abs(values).max()) or 1.0
+    ok = float(claimed) >= best * (1 - MARGIN_REL_TOL) - 1e-12 * scale
+    ck.require(
+        f"{key}_margin",
+        ok,
+        f"the recorded margin {float(claimed):.6g} is the margin ({best:.6g}, to "
+        f"{MARGIN_REL_TOL:g} relative)"
+        if ok
+        else f"the recorded margin {float(claimed):.6g} understates the margin {best:.6g} of "
+        f"{key}: the number shown is not the number proved",
+        field or f"conditions[{key}].margin",
+    )
+    if field is None:
+        value = {"lyap1": "rho", "lyap2": "lambda"}[key]
+        claims.compare_condition(ck, key, ck.constant(value), None)
+
+
 def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
     P_sym = _cert_matrix(ck, "P")
     ck.require(
@@ -800,6 +840,7 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         M = _block(top, PE, PE.transpose(), _identity(q) * (-_fq(gamma)))
     n = M.nrows()
     m2 = ck.margin("lyap2")
+    _margin_is_the_margin(ck, "lyap2", M * (-1), m2)
     ok, index = _positive_definite(M * (-1) - _identity(n) * _fq(m2))
     ck.require(
         "lyap2",
@@ -810,6 +851,7 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         + ")",
     )
     m1 = ck.margin("lyap1")
+    _margin_is_the_margin(ck, "lyap1", P - C.transpose() * C * _fq(rho), m1)
     ok, index = _positive_definite(
         P - C.transpose() * C * _fq(rho) - _identity(P.nrows()) * _fq(m1)
     )
@@ -866,6 +908,16 @@ def _gram_poly(ck: _Checker, record: dict, variables, name: str) -> tuple[sp.Pol
     G = [[_parse_fraction(v, f"{name} Gram") for v in row] for row in rows]
     symmetric = all(G[i][j] == G[j][i] for i in range(len(G)) for j in range(len(G)))
     ck.require(f"gram_{name}", symmetric, f"the Gram matrix of {name} is symmetric")
+    G_exact = _flint(sp.Matrix(G).applyfunc(_rational_any))
+    margin = _parse_fraction(record.get("margin", "0"), f"{name} Gram margin")
+    path = f"matrices.sos.{name}.margin".replace("sos.s_", "sos.multipliers.")
+    ck.require(
+        f"gram_{name}",
+        margin >= 0 and _psd_exact(G_exact - _identity(len(G)) * _fq(margin)),
+        f"the Gram matrix of {name} is >= {float(margin):.3g} I (exact)",
+        path,
+    )
+    _margin_is_the_margin(ck, f"gram_{name}", G_exact, margin, path)
     m = [sp.Mul(*[v**e for v, e in zip(variables, mono, strict=True)]) for mono in basis]
     expr = sum(
         (_rational(G[i][j]) * m[i] * m[j] for i in range(len(m)) for j in range(len(m))),
@@ -913,6 +965,7 @@ def _check_sos(ck: _Checker, dyn: _Dynamics) -> fmpq_mat:
     C = _flint(dyn.C)
     m1 = ck.margin("lyap1")
     P = _flint(P_sym)
+    _margin_is_the_margin(ck, "lyap1", P - C.transpose() * C * _fq(rho), m1)
     ok_m, _ = _positive_definite(P - C.transpose() * C * _fq(rho) - _identity(n) * _fq(m1))
     ck.require(
         "lyap1",
@@ -939,7 +992,10 @@ def _check_sos(ck: _Checker, dyn: _Dynamics) -> fmpq_mat:
         ok_s = ok_s and _psd_exact(G_k)
         p2 -= s_k.as_expr() * (sp.Rational(bound) ** 2 - z[k] ** 2)
     g2, G2 = _gram_poly(ck, sos.get("lyap2") or {}, zw, "lyap2")
-    ok2 = ok_s and (sp.Poly(sp.expand(p2), *zw, domain=sp.QQ) - g2).is_zero and _psd_exact(G2)
+    m2 = ck.margin("lyap2")
+    _margin_is_the_margin(ck, "lyap2", G2, m2)
+    shifted = G2 - _identity(G2.nrows()) * _fq(m2)
+    ok2 = ok_s and (sp.Poly(sp.expand(p2), *zw, domain=sp.QQ) - g2).is_zero and _psd_exact(shifted)
     ck.require(
         "lyap2",
         ok2,
@@ -1314,61 +1370,103 @@ def _sqrt_upper(value: Fraction) -> Fraction:
     return root
 
 
-def _check_theorem(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, claims: _Claims) -> None:
+def _claimed_bounds(ck: _Checker) -> _Claims:
+    """The certificate's bound claims (confirmed later by verify's own evaluator)."""
+
+    def claim(name: str) -> Fraction:
+        value = ck.optional(name)
+        return Fraction(0) if value is None else value
+
+    return _Claims(claim("delta"), claim("A0"), claim("A1"), claim("A2"))
+
+
+def _check_theorem(
+    ck: _Checker, model: SymbolicModel, dyn: _Dynamics, bounds: _Claims
+) -> Fraction:
+    """Definition 1 and Theorem 2 in exact rationals; iota, mu_max, alpha_max and c are
+    rebuilt here and the certificate's must be the rebuilt ones. Returns the rebuilt c."""
     s = model.problem.safety
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
-    beta, mu, c = ck.constant("beta"), ck.constant("mu"), ck.constant("c")
-    wbar, iota, cbar = ck.constant("wbar"), ck.constant("iota"), ck.constant("cbar")
-    alpha = Fraction(str(s.alpha))
-    eps = Fraction(str(s.epsilon))
+    beta, mu = ck.constant("beta"), ck.constant("mu")
+    wbar, cbar = ck.constant("wbar"), ck.constant("cbar")
+    alpha, eps = Fraction(str(s.alpha)), Fraction(str(s.epsilon))
     sigma = None if s.sigma is None else Fraction(str(s.sigma))
-    ck.require(
-        "declared_gains",
-        ck.constant("alpha") == alpha and ck.constant("epsilon") == eps,
-        f"alpha = {float(alpha):.6g}, epsilon = {float(eps):.6g} as declared",
-    )
     if dyn.vanishes:
         u0 = u1 = Fraction(0)
     elif dyn.kind == "jkd":
-        u0, u1 = claims.a2 * claims.delta, Fraction(0)
+        u0, u1 = bounds.a2 * bounds.delta, Fraction(0)
     else:
         # ||(rdot, r_ff)|| <= sqrt(2) max(||rdot||, ||r_ff||): any rational factor >= sqrt(2)
-        # is sound; a wbar built with 3/2 or with 1.414214 passes this check
         scale = Fraction(1) if dyn.kind == "rdot" else _SQRT2_UPPER
-        u0 = scale * (claims.a0 + claims.a2 * claims.delta)
-        u1 = scale * claims.a1 / _sqrt_lower(rho)
+        u0 = scale * (bounds.a0 + bounds.a2 * bounds.delta)
+        u1 = scale * bounds.a1 / _sqrt_lower(rho)
     needed = u0 + u1 * _sqrt_upper(beta)
     ck.require(
         "wbar",
         wbar >= needed,
         f"wbar = {float(wbar):.6g} >= u0 + u1 sqrt(beta) = {float(needed):.6g}",
+        "constants[wbar]",
     )
-    ck.require(
-        "iota",
-        iota >= gamma * wbar * wbar,
-        f"iota = {float(iota):.6g} >= gamma wbar^2 = {float(gamma * wbar * wbar):.6g}",
-    )
+    iota = gamma * wbar * wbar
+    _same(ck, "iota", iota, "gamma wbar^2")
     ck.require(
         "beta_fixed_point",
         beta * lam > iota,
         f"beta = {float(beta):.6g} > iota/lambda = {float(iota / lam):.6g}",
+        "constants[beta]",
     )
+    claims.compare_condition(ck, "beta_fixed_point", beta, beta - iota / lam)
+    mu_max = 4 * rho * (lam - alpha) / eps
     gain = lam - alpha - eps * mu / (4 * rho)
     ck.require(
         "gain_condition",
-        gain >= 0,
-        f"lambda - alpha - eps mu/(4 rho) = {float(gain):.6g} >= 0 (mu = {float(mu):.6g})",
+        0 < mu <= mu_max and gain >= 0,
+        f"0 < mu = {float(mu):.6g} <= mu_max = 4 rho (lambda - alpha)/eps = {float(mu_max):.6g}"
+        f": lambda - alpha - eps mu/(4 rho) = {float(gain):.6g} >= 0",
+        "constants[mu]",
     )
-    needed_c = iota / mu
+    claims.compare_condition(ck, "gain_condition", lam, gain)
+    if ck.cert.constant("alpha_max") is not None:
+        _same(ck, "alpha_max", lam - eps * mu / (4 * rho), "lambda - eps mu / (4 rho)")
+    c = iota / mu
     if sigma is not None:
-        needed_c += sigma * claims.delta * claims.delta / 4
-    needed_c /= alpha
+        c += sigma * bounds.delta * bounds.delta / 4
+    c /= alpha
+    _same(ck, "c", c, "(sigma delta^2/4 + iota/mu)/alpha")
     ck.require(
-        "inflation",
-        c >= needed_c,
-        f"c = {float(c):.6g} >= (sigma delta^2/4 + iota/mu)/alpha = {float(needed_c):.6g}",
+        "region_closure", c <= cbar, f"c = {float(c):.6g} <= cbar = {float(cbar):.6g}",
+        "constants[cbar]",
+    )  # fmt: skip
+    claims.compare_condition(ck, "region_closure", c, cbar - c)
+    for key, value in (("bound_delta", bounds.delta), ("bound_A0", bounds.a0)):
+        claims.compare_condition(ck, key, value, None)
+    claims.compare_condition(ck, "bound_A1", bounds.a1, None)
+    claims.compare_condition(ck, "bound_A2", bounds.a2, None)
+    separation = ck.optional("issf_separation")
+    claims.compare_condition(ck, "issf", separation, separation)
+    if ck.cert.condition("beta_within_cap") is not None:
+        cap = ck.constant("beta_cap")
+        claims.compare_condition(ck, "beta_within_cap", beta, cap - beta)
+    return c
+
+
+def _same(ck: _Checker, name: str, rebuilt: Fraction, formula: str) -> None:
+    """The certificate's constant ``name`` is exactly the rebuilt value."""
+    claimed = ck.constant(name)
+    ck.require(
+        name,
+        claimed == rebuilt,
+        f"{name} = {float(rebuilt):.6g} = {formula}, rebuilt exactly"
+        if claimed == rebuilt
+        else f"the certificate's {name} = {float(claimed):.6g} ({_text(claimed)}) is not "
+        f"{formula} = {float(rebuilt):.6g} ({_text(rebuilt)}) rebuilt from the exact values",
+        f"constants[{name}]",
     )
-    ck.require("region_closure", c <= cbar, f"c = {float(c):.6g} <= cbar = {float(cbar):.6g}")
+
+
+def _text(value: Fraction) -> str:
+    text = f"{value.numerator}/{value.denominator}" if value.denominator != 1 else str(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _sqrt_lower(value: Fraction) -> Fraction:
@@ -1430,22 +1528,18 @@ def _check_domain(ck: _Checker, dyn: _Dynamics, P: fmpq_mat) -> None:
     Pinv = P.inv()
     beta = _fq(ck.constant("beta"))
     worst = []
-    ok = True
     for i, bound in enumerate(dyn.bounds):
         if bound is None:
             continue
-        reach = beta * Pinv[i, i]
-        limit = _fq(Fraction(str(bound)) ** 2)
-        ok = ok and reach <= limit
-        worst.append(
-            (float(Fraction(int(reach.p), int(reach.q))) ** 0.5 / float(bound), dyn.names[i])
-        )
+        reach = beta * Pinv[i, i] / _fq(Fraction(str(bound)) ** 2)
+        worst.append((Fraction(int(reach.p), int(reach.q)), dyn.names[i]))
     ratio, name = max(worst)
     ck.record(
         "omega_in_domain",
-        ok,
-        f"max_i sqrt(beta (P^-1)_ii) / bound_i = {ratio:.6g} (coordinate {name}), exact",
+        ratio <= 1,
+        f"max_i beta (P^-1)_ii / bound_i^2 = {float(ratio):.6g} <= 1 (coordinate {name}), exact",
     )
+    claims.compare_condition(ck, "omega_in_domain", ratio, None)
     if dyn.w_bound is not None:
         wbar = ck.constant("wbar")
         ck.require(
@@ -1453,3 +1547,4 @@ def _check_domain(ck: _Checker, dyn: _Dynamics, P: fmpq_mat) -> None:
             wbar <= dyn.w_bound,
             f"wbar = {float(wbar):.6g} <= w_bound = {float(dyn.w_bound):.6g} (the box of L, L_w)",
         )
+        claims.compare_condition(ck, "w_in_box", wbar, dyn.w_bound - wbar)

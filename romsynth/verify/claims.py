@@ -1,0 +1,400 @@
+"""What a reader sees, re-established: exact twins, the hypotheses, the sentences.
+
+Three classes of claim that the proofs in ``checker`` do not cover by themselves:
+
+- **Twins.** A certificate shows doubles and proves exact rationals. Every double with an
+  exact twin must be the nearest double of it (Python's ``float(Fraction)`` is correctly
+  rounded), every copy of a constant inside a condition must equal the constant, and a
+  condition's ``value`` and ``margin`` must carry their twins.
+- **Hypotheses.** Theorem 2 and Definition 1 hold only for alpha, epsilon, mu, rho,
+  lambda > 0, sigma > 0 (or omitted with delta = 0 proved), iota, c, gamma >= 0; the
+  gains must be the problem's; a condition must carry the label of the method that
+  establishes it, and every condition must be one this checker knows.
+- **Sentences.** The status, its summary, the guarantee, the scope and the notes are
+  rebuilt from the exact values verify re-established (``romsynth.explain``) and must be
+  the certificate's, word for word.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from romsynth import explain
+from romsynth.certificate import PROOF_LABELS, status_of, status_sentence
+
+__all__ = [
+    "KNOWN_CONSTANTS",
+    "check_twins",
+    "check_status",
+    "check_hypotheses",
+    "check_labels",
+    "check_sentences",
+    "compare_condition",
+]
+
+#: Constants verify re-establishes (any other name in a certified certificate fails).
+KNOWN_CONSTANTS = frozenset(
+    {
+        "delta", "issf_separation", "cbar", "rho", "lambda", "gamma", "alpha", "epsilon",
+        "sigma", "wbar", "iota", "beta", "mu", "c", "alpha_max", "A0", "A1", "A2",
+        "beta_cap", "L", "L_w", "L_rows_max",
+    }
+)  # fmt: skip
+
+#: Constants that are sound lower bounds of an infimum (their sampled value lies above).
+_INFIMA = frozenset({"issf_separation"})
+
+_POSITIVE = ("alpha", "epsilon", "lambda", "mu", "rho", "beta", "sigma")
+_NON_NEGATIVE = (
+    "gamma", "iota", "c", "wbar", "delta", "cbar", "A0", "A1", "A2", "L", "L_w",
+    "L_rows_max", "beta_cap",
+)  # fmt: skip
+
+#: The labels a condition may carry, by key: the method that establishes it.
+_LABELS = {
+    "route": {"symbolic"},
+    "smooth_filter": {"symbolic"},
+    "sigma_allowed": {"symbolic"},
+    "linear_error_dynamics": {"symbolic"},
+    "interface_synthesis": {"symbolic"},
+    "chart_invariant": {"symbolic"},
+    "issf": {"interval"},
+    "bound_delta": {"symbolic", "interval"},
+    "bound_A0": {"interval"},
+    "bound_A1": {"interval"},
+    "bound_A2": {"interval"},
+    "sector_bound": {"interval", "symbolic"},
+    "sector_bound_w": {"interval", "symbolic"},
+    "lyap1": {"sdp+check"},
+    "lyap2": {"sdp+check"},
+    "beta_fixed_point": {"interval", "sdp+check", "symbolic"},
+    "gain_condition": {"symbolic"},
+    "region_closure": {"interval", "sdp+check", "symbolic"},
+    "start_in_W": {"interval"},
+    "omega_in_domain": {"symbolic"},
+    "beta_within_cap": {"symbolic"},
+    "w_in_box": {"interval"},
+}
+
+#: Conditions every certified certificate of a route must hold.
+_REQUIRED = (
+    "route", "smooth_filter", "linear_error_dynamics", "issf", "bound_delta",
+    "lyap1", "lyap2", "beta_fixed_point", "gain_condition", "region_closure", "start_in_W",
+    "omega_in_domain",
+)  # fmt: skip
+
+#: Entries of a condition's ``exact`` that copy a constant: (condition, entry) -> constant.
+_COPIES = {
+    ("lyap2", "lambda"): "lambda",
+    ("lyap2", "gamma"): "gamma",
+    ("lyap2", "L"): "L",
+    ("lyap2", "L_w"): "L_w",
+    ("lyap1", "rho"): "rho",
+    ("beta_within_cap", "beta"): "beta",
+    ("beta_within_cap", "beta_cap"): "beta_cap",
+    ("bound_delta", "beta_cap"): "beta_cap",
+    ("bound_delta", "delta"): "delta",
+}
+
+
+def _fraction(text: object) -> Fraction | None:
+    try:
+        return Fraction(str(text))
+    except (ValueError, ZeroDivisionError):
+        return None
+
+
+def _twin_of(value: float | None, text: object, path: str) -> str | None:
+    """None when ``value`` is the nearest double of the exact ``text``, else the problem."""
+    exact = _fraction(text)
+    if exact is None:
+        return f"{path}: the exact twin {text!r} is not a rational"
+    if value is None:
+        return f"{path}: the exact twin {text} has no double beside it"
+    if float(exact) != value:
+        return (
+            f"{path}: the double {value!r} is not the nearest double of its exact twin "
+            f"{text} (= {float(exact)!r})"
+        )
+    return None
+
+
+def _constant_twins(cert, certified: bool) -> list[tuple[str, str]]:
+    bad = []
+    for q in cert.constants:
+        path = f"constants[{q.name}]"
+        if q.value is None and q.exact is None:
+            if certified:
+                bad.append((f"{path}.value", f"{path}: no value in a certified certificate"))
+            continue
+        if q.exact is None:
+            if certified or q.label in PROOF_LABELS:
+                bad.append((f"{path}.exact", f"{path}: {q.value!r} has no exact twin"))
+            continue
+        problem = _twin_of(q.value, q.exact, f"{path}.value")
+        if problem:
+            bad.append((f"{path}.value", problem))
+            continue
+        if q.lower is not None and q.value is not None:
+            # a sampled value lies on the far side of the sound bound it stands beside
+            infimum = q.name in _INFIMA
+            beyond = (
+                q.lower < q.value - 1e-12 * abs(q.value)
+                if infimum
+                else (q.lower > q.value + 1e-12 * abs(q.value))
+            )
+            if beyond:
+                side = "below the sound lower bound" if infimum else "above the sound bound"
+                bad.append(
+                    (
+                        f"{path}.lower",
+                        f"{path}: the sampled value {q.lower!r} is {side} {q.value!r}",
+                    )
+                )
+        if q.ratio is not None:
+            ok = q.lower not in (None, 0) and q.value is not None
+            if not ok or abs(q.ratio - q.value / q.lower) > 1e-9 * abs(q.ratio):
+                bad.append((f"{path}.ratio", f"{path}: ratio {q.ratio!r} != value / lower"))
+    return bad
+
+
+def _matrix_twins(cert) -> list[tuple[str, str]]:
+    bad = []
+    for name, record in cert.matrices.items():
+        if not isinstance(record, dict) or "rows" not in record:
+            continue
+        rows, exact = record.get("rows"), record.get("exact")
+        path = f"matrices.{name}"
+        if not isinstance(rows, list) or not isinstance(exact, list) or len(rows) != len(exact):
+            bad.append((f"{path}.rows", f"{path}: rows and exact differ in shape"))
+            continue
+        for i, (row, twin) in enumerate(zip(rows, exact, strict=True)):
+            if isinstance(row, list) != isinstance(twin, list):
+                bad.append((f"{path}.rows[{i}]", f"{path}: row {i} differs in shape"))
+                continue
+            pairs = zip(row, twin, strict=False) if isinstance(row, list) else [(row, twin)]
+            if isinstance(row, list) and len(row) != len(twin):
+                bad.append((f"{path}.rows[{i}]", f"{path}: row {i} differs in length"))
+                continue
+            for j, (v, t) in enumerate(pairs):
+                where = f"{path}.rows[{i}][{j}]" if isinstance(row, list) else f"{path}.rows[{i}]"
+                problem = _twin_of(v, t, where)
+                if problem:
+                    bad.append((where, problem))
+    return bad
+
+
+def _condition_twins(cert, certified: bool) -> list[tuple[str, str]]:
+    bad = []
+    constants = {q.name: q for q in cert.constants}
+    for c in cert.conditions:
+        path = f"conditions[{c.key}]"
+        for name in ("value", "margin"):
+            value = getattr(c, name)
+            if value is None:
+                if name in c.exact:
+                    bad.append((f"{path}.{name}", f"{path}.{name}: an exact twin with no value"))
+                continue
+            if name not in c.exact:
+                if certified:
+                    bad.append((f"{path}.exact.{name}", f"{path}.{name}: no exact twin"))
+                continue
+            problem = _twin_of(value, c.exact[name], f"{path}.{name}")
+            if problem:
+                bad.append((f"{path}.{name}", problem))
+        for entry, text in c.exact.items():
+            if entry in ("value", "margin", "taus"):
+                continue
+            if _fraction(text) is None:
+                bad.append((f"{path}.exact.{entry}", f"{path}.exact.{entry}: not a rational"))
+                continue
+            copy = _COPIES.get((c.key, entry))
+            q = constants.get(copy) if copy else None
+            if copy and (q is None or q.exact is None or _fraction(q.exact) != _fraction(text)):
+                bad.append(
+                    (
+                        f"{path}.exact.{entry}",
+                        f"{path}.exact.{entry} = {text} differs from constant {copy} "
+                        f"({None if q is None else q.exact})",
+                    )
+                )
+    return bad
+
+
+def check_twins(ck) -> None:
+    """Every double beside an exact value is its nearest double; copies agree."""
+    certified = ck.cert.status == "certified"
+    bad = _constant_twins(ck.cert, certified)
+    bad += _matrix_twins(ck.cert)
+    bad += _condition_twins(ck.cert, certified)
+    for path, problem in bad:
+        ck.record("exact_twin", False, problem, path)
+    if bad:
+        ck.require("exact_twins", False, f"{len(bad)} number(s) shown differ from what was proved")
+    ck.record(
+        "exact_twins",
+        True,
+        "every double shown is the nearest double of its exact twin, and every copy of a "
+        "constant equals it",
+    )
+
+
+def check_status(ck) -> None:
+    """The status is the weakest label of the conditions; the summary is its sentence."""
+    cert = ck.cert
+    rebuilt = status_of(cert.conditions)
+    if cert.status == "refuted" or rebuilt != cert.status:
+        ck.require(
+            "status",
+            False,
+            f"the status '{cert.status}' is not what the conditions give ('{rebuilt}': the "
+            "weakest label, or a failing condition)",
+            "status",
+        )
+    sentence = status_sentence(rebuilt, cert.conditions)
+    ck.require(
+        "summary",
+        cert.summary == sentence,
+        "the summary is the status sentence rebuilt from the conditions"
+        if cert.summary == sentence
+        else f"the summary differs from the rebuilt sentence: {sentence!r}",
+        "summary",
+    )
+
+
+def check_labels(ck) -> None:
+    """Every condition is known, carries its method's label, and the required ones exist."""
+    cert = ck.cert
+    keys = [c.key for c in cert.conditions]
+    for c in cert.conditions:
+        allowed = _LABELS.get(c.key)
+        if allowed is None:
+            ck.require(
+                "conditions_known",
+                False,
+                f"condition '{c.key}' is not one this checker re-establishes",
+                f"conditions[{c.key}]",
+            )
+        if c.label not in allowed:
+            ck.require(
+                "labels",
+                False,
+                f"condition '{c.key}' claims the label '{c.label}'; it is established by "
+                f"{' or '.join(sorted(allowed))}",
+                f"conditions[{c.key}].label",
+            )
+    dupes = sorted({k for k in keys if keys.count(k) > 1})
+    missing = [k for k in _REQUIRED if k not in keys]
+    if ck.cert.route == "local":
+        missing += [] if "sector_bound" in keys else ["sector_bound"]
+    ck.require(
+        "conditions_complete",
+        not missing and not dupes,
+        "every condition of Theorem 2 is present once, with its method's label"
+        if not missing and not dupes
+        else f"missing: {missing}; repeated: {dupes}",
+        "conditions",
+    )
+
+
+def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
+    """The signs Theorem 2 needs, the declared gains, sigma omitted only when d = 0."""
+    cert = ck.cert
+    unknown = [q.name for q in cert.constants if q.name not in KNOWN_CONSTANTS]
+    ck.require(
+        "constants_known",
+        not unknown,
+        "every constant is one this checker re-establishes"
+        if not unknown
+        else f"constants this checker does not re-establish: {unknown}",
+        f"constants[{unknown[0]}]" if unknown else "constants",
+    )
+    values = {q.name: Fraction(q.exact) for q in cert.constants if q.exact is not None}
+    for name in _POSITIVE:
+        if name in values and not values[name] > 0:
+            ck.require(
+                f"hypothesis_{name}",
+                False,
+                f"{name} = {float(values[name]):.6g} must be > 0 (Definition 1, Theorem 2)",
+                f"constants[{name}]",
+            )
+    for name in _NON_NEGATIVE:
+        if name in values and values[name] < 0:
+            ck.require(
+                f"hypothesis_{name}",
+                False,
+                f"{name} = {float(values[name]):.6g} must be >= 0 (Definition 1, Theorem 2)",
+                f"constants[{name}]",
+            )
+    s = problem.safety
+    declared = {"alpha": s.alpha, "epsilon": s.epsilon}
+    if s.sigma is not None:
+        declared["sigma"] = s.sigma
+    for name, value in declared.items():
+        want = Fraction(str(value))
+        if values.get(name) != want:
+            ck.require(
+                "declared_gains",
+                False,
+                f"{name} = {values.get(name)} in the certificate, {want} in the problem",
+                f"constants[{name}]",
+            )
+    if s.sigma is None and "sigma" in values:
+        ck.require(
+            "declared_gains", False, "the certificate has a sigma the problem does not declare",
+            "constants[sigma]",
+        )  # fmt: skip
+    ck.require(
+        "sigma_allowed",
+        s.sigma is not None or d_is_zero,
+        "sigma declared"
+        if s.sigma is not None
+        else "sigma omitted: d = 0 proved (re-derived), "
+        "and the filter built from the problem then has no 1/sigma term",
+        "conditions[sigma_allowed]",
+    )
+    ck.record(
+        "hypotheses",
+        True,
+        "alpha, epsilon, lambda, mu, rho, beta > 0; gamma, iota, c, wbar and every bound "
+        ">= 0; the gains are the problem's",
+    )
+    return values
+
+
+def compare_condition(ck, key: str, value: Fraction | None, margin: Fraction | None) -> None:
+    """The condition's exact value and margin are the ones verify rebuilt."""
+    condition = ck.cert.condition(key)
+    if condition is None:
+        return
+    for name, rebuilt in (("value", value), ("margin", margin)):
+        if rebuilt is None:
+            continue
+        claimed = _fraction(condition.exact.get(name))
+        if claimed != rebuilt:
+            ck.require(
+                f"{key}_{name}",
+                False,
+                f"the {name} of '{key}' is {condition.exact.get(name)}; rebuilt from the "
+                f"exact values it is {rebuilt} ({float(rebuilt):.6g})",
+                f"conditions[{key}].{name}",
+            )
+
+
+def check_sentences(ck, problem, undercut, c: Fraction) -> None:
+    """The guarantee, the scope and the notes are the sentences of the rebuilt c."""
+    cert = ck.cert
+    pairs = (
+        ("guarantee", cert.guarantee, explain.guarantee_sentence(c)),
+        ("scope", cert.scope, explain.SCOPE),
+        ("notes", list(cert.notes), list(explain.certificate_notes(problem, undercut, c))),
+    )
+    for name, theirs, mine in pairs:
+        ck.require(
+            name,
+            theirs == mine,
+            f"the {name} is rebuilt from the exact values"
+            if theirs == mine
+            else f"the {name} differs from the one rebuilt from the exact values: {mine!r}",
+            name,
+        )
