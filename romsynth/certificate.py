@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass, field
+from fractions import Fraction
 from pathlib import Path
 
 __all__ = [
@@ -30,9 +31,10 @@ __all__ = [
     "Certificate",
     "status_of",
     "status_sentence",
+    "rational_text",
 ]
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "2.0"  # read strictly by romsynth.certificate_schema
 LABELS = ("symbolic", "sdp+check", "interval", "empirical", "sampled")
 PROOF_LABELS = frozenset({"symbolic", "sdp+check", "interval"})
 STATUSES = ("certified", "empirical", "not_certified", "refuted")
@@ -55,7 +57,10 @@ class Condition:
     label
         One of :data:`LABELS`.
     value, margin
-        The decisive number and by how much the condition holds (negative: fails).
+        The decisive number and by how much the condition holds (negative: fails). Pass
+        them exact (Fraction or int) where an exact value exists: the record keeps the
+        nearest double and its exact twin under ``exact["value"]`` / ``exact["margin"]``
+        (a float is its own twin), and verify checks the double against the twin.
     detail
         The numbers behind it, in plain words.
     exact
@@ -74,10 +79,21 @@ class Condition:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "holds", bool(self.holds))
+        twins = dict(self.exact)
         for name in ("value", "margin"):
             value = getattr(self, name)
-            if value is not None:
+            if value is None:
+                continue
+            if isinstance(value, bool):
+                raise TypeError(f"{self.key}.{name} is a bool, not a number")
+            try:  # exact for int, Fraction and every finite double
+                rational = Fraction(value)
+            except (TypeError, ValueError, OverflowError):  # non-finite or not a number type
                 object.__setattr__(self, name, float(value))
+                continue
+            object.__setattr__(self, name, float(rational))
+            twins.setdefault(name, rational_text(rational))
+        object.__setattr__(self, "exact", twins)
         if self.label not in LABELS:
             raise ValueError(f"unknown soundness label {self.label!r}")
 
@@ -98,6 +114,14 @@ class Quantity:
     exact: str | None = None
     lower: float | None = None
     ratio: float | None = None
+
+
+def rational_text(value: Fraction) -> str:
+    """An exact rational as text, ``p/q`` (``p`` for an integer): the form of every ``exact``."""
+    value = Fraction(value)
+    if value.denominator == 1:
+        return str(value.numerator)
+    return f"{value.numerator}/{value.denominator}"
 
 
 def status_of(conditions: tuple[Condition, ...], refuted: bool = False) -> str:
@@ -183,7 +207,10 @@ class Certificate:
         return json.dumps(asdict(self), indent=2, allow_nan=False) + "\n"
 
     def summary_line(self) -> str:
-        """One JSON line for scripts (``--json``)."""
+        """One JSON line for scripts (``--json``); ``digest`` is the certificate digest
+        (:func:`romsynth.digest.certificate_digest` of this certificate's JSON)."""
+        from romsynth.digest import certificate_digest
+
         keep = {q.name: q.value for q in self.constants}
         return json.dumps(
             {
@@ -193,19 +220,22 @@ class Certificate:
                 "summary": self.summary,
                 "constants": keep,
                 "failing": [c.key for c in self.conditions if not c.holds],
+                "digest": certificate_digest(json.loads(self.to_json())),
             },
             allow_nan=False,
         )
 
     @staticmethod
-    def from_json(text: str) -> Certificate:
-        data = json.loads(text)
-        data["conditions"] = tuple(Condition(**c) for c in data["conditions"])
-        data["constants"] = tuple(Quantity(**q) for q in data["constants"])
-        for key in ("error_coordinates", "sweep", "notes"):
-            data[key] = tuple(data.get(key, ()))
-        return Certificate(**data)
+    def from_json(text: str, source: str = "<certificate>") -> Certificate:
+        """Validate strictly (:func:`romsynth.certificate_schema.parse_certificate`);
+        ProblemError (exit 2) names ``source``, the JSON path and what was expected."""
+        from romsynth.certificate_schema import parse_certificate
+
+        return parse_certificate(text, str(source))
 
     @staticmethod
     def read(path: str | Path) -> Certificate:
-        return Certificate.from_json(Path(path).read_text())
+        """Read and validate ``certificate.json`` (see :meth:`from_json`)."""
+        from romsynth.certificate_schema import read_certificate
+
+        return read_certificate(path)

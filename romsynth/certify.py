@@ -992,6 +992,7 @@ def _bounds(run: _Run, rom_filter, dynamics, cbar: float) -> _Bounds:
             exact=exact.fraction_text(exact.to_fraction(float(sep.rigorous))),
             how="inf over Y_c of max(||L_g h||^2, -b): positive means Y_c misses {a = 0, b >= 0}",
             lower=sep.sampled,
+            ratio=None if not sep.rigorous or sep.sampled is None else sep.sampled / sep.rigorous,
         )
     else:
         separation = Quantity(

@@ -147,23 +147,35 @@ def _located(exc: RomsynthError, problem_path) -> RomsynthError:
 
 
 def _emit_into(folder, problem, certificate):
-    """Write DIR/code/ and record its check in the certificate; (certificate, ok)."""
+    """Write DIR/code/ and record its check in the certificate; (certificate, ok).
+
+    The code carries the certificate's digest (everything but ``code``, so the code record
+    added here leaves it unchanged); the record holds that digest and every code file's
+    SHA-256 (``certificate_digest``, ``files``: see romsynth.digest)."""
     import dataclasses
 
+    from romsynth.digest import certificate_digest, code_files
     from romsynth.emit import emit, verify_emitted
     from romsynth.safety import problem_filter
     from romsynth.sweep import cert_problem
 
+    digest = certificate_digest(json.loads(certificate.to_json()))
     concrete = cert_problem(problem)
     rom_filter = problem_filter(concrete)
-    emitted = emit(concrete, rom_filter, folder / "code", certificate=certificate)
+    emitted = emit(
+        concrete, rom_filter, folder / "code", certificate=certificate, certificate_digest=digest
+    )
     check = verify_emitted(emitted, concrete, rom_filter)
     record = check.record()
-    record["certificate_sha256_before_code"] = emitted.certificate_sha256
     record["issf_margin_vs_rounding"] = _margin_vs_rounding(
         concrete, rom_filter, certificate, record
     )
-    return dataclasses.replace(certificate, code=record), check.status != "mismatch"
+    record["certificate_digest"] = digest
+    record["files"] = code_files(folder / "code")
+    certificate = dataclasses.replace(certificate, code=record)
+    if certificate_digest(json.loads(certificate.to_json())) != digest:  # the code is outside
+        raise RuntimeError("the certificate digest changed when the code record was added")
+    return certificate, check.status != "mismatch"
 
 
 def _margin_vs_rounding(problem, rom_filter, certificate, record) -> dict[str, object]:
@@ -223,6 +235,7 @@ def _cmd_emit(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from romsynth.certificate import Certificate
+    from romsynth.digest import certificate_digest, check_code_folder
     from romsynth.emit import emit, verify_emitted
     from romsynth.output import OutputFolder
     from romsynth.safety import problem_filter
@@ -230,15 +243,19 @@ def _cmd_emit(args: argparse.Namespace) -> int:
 
     problem = _load_problem(args.problem)
     out = Path(args.out) if args.out else Path("reports") / problem.name
-    certificate = None
+    certificate, digest = None, None
     if (out / "certificate.json").exists():
-        certificate = Certificate.read(out / "certificate.json")
+        text = (out / "certificate.json").read_text()
+        certificate = Certificate.from_json(text, str(out / "certificate.json"))
+        digest = certificate_digest(json.loads(text))  # of the file as it is
         if certificate.problem_sha256 != problem.source.sha256:
-            certificate = None  # another problem's: emit without V and B
+            certificate, digest = None, None  # another problem's: emit without V and B
     concrete = cert_problem(problem)
     rom_filter = problem_filter(concrete)
     with OutputFolder(out / "code") as folder:
-        emitted = emit(concrete, rom_filter, folder.path, certificate=certificate)
+        emitted = emit(
+            concrete, rom_filter, folder.path, certificate=certificate, certificate_digest=digest
+        )
         check = verify_emitted(emitted, concrete, rom_filter)
         if check.status == "mismatch":
             print(f"romsynth: error: emitted code mismatch: {check.reason}", file=sys.stderr)
@@ -249,6 +266,17 @@ def _cmd_emit(args: argparse.Namespace) -> int:
         f"code: {check.status}; worst scaled error {worst:.3g} (tolerance {check.tolerance:.0e})"
         f" on {check.points} points; written to {out / 'code'}"
     )
+    if certificate is not None:  # certificate.json is never changed by emit
+        match = check_code_folder(out / "certificate.json")
+        if match.ok:
+            print(f"certificate digest {digest}: code/ matches the certificate's code record")
+        else:
+            print(
+                f"note: the code carries certificate digest {digest}, but code/ no longer "
+                f"matches the certificate's code record ({match.detail}); certificate.json "
+                "was not changed, so `romsynth verify` reports DIFFERS until `romsynth "
+                "certify` is run again"
+            )
     return EXIT_OK
 
 
@@ -374,6 +402,11 @@ def _floats(text: str, flag: str) -> list[float]:
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
+    if args.certificate:
+        from romsynth.certificate_schema import certificate_json_schema
+
+        sys.stdout.write(json.dumps(certificate_json_schema(), indent=2) + "\n")
+        return EXIT_OK
     from romsynth.spec.schema import ProblemFile
 
     schema = ProblemFile.model_json_schema()
@@ -446,6 +479,11 @@ def _parser() -> argparse.ArgumentParser:
     ver.set_defaults(run=_cmd_verify)
 
     schema = sub.add_parser("schema", help="print the problem file's JSON Schema")
+    schema.add_argument(
+        "--certificate",
+        action="store_true",
+        help="print certificate.json's JSON Schema instead (advisory fields are marked)",
+    )
     schema.set_defaults(run=_cmd_schema)
     return parser
 

@@ -341,7 +341,8 @@ def test_readme_states_signatures_units_and_hashes(di_emitted) -> None:
     _, _, emitted = di_emitted
     readme = emitted.files["readme"].read_text()
     assert "Units: none are declared" in readme
-    assert emitted.problem_sha256 in readme and emitted.certificate_sha256 in readme
+    assert emitted.problem_sha256 in readme
+    assert f"certificate digest: {emitted.certificate_digest}" in readme
     for name, digest in emitted.hashes.items():
         if name != "README.md":
             assert f"`{name}` | `{digest}`" in readme

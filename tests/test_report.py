@@ -310,8 +310,37 @@ def test_code_folder_is_listed_and_checked(reports, tmp_path):
     (copy / "code").mkdir(parents=True)
     (copy / "code" / "safety.c").write_text("int main(void) { return 0; }\n")
     raw = json.loads(certificate.to_json())
-    raw["code"] = {"status": "verified", "ok": True, "file_hashes": {"safety.c": "0" * 64}}
-    (copy / "certificate.json").write_text(json.dumps(raw))  # a field the dataclass lacks
+    raw["code"] = {  # a complete code record (the certificate reader is strict)
+        "status": "verified",
+        "compiled": True,
+        "compiler_command": "gcc",
+        "points": 1,
+        "worst_error": {},
+        "python_worst_error": {},
+        "numpy_worst_error": {},
+        "worst_point": {},
+        "scale": {},
+        "tolerance": 1e-12,
+        "ok": True,
+        "nan_free": True,
+        "excluded_points": [],
+        "excluded_kappa": [],
+        "point_counts": {},
+        "file_hashes": {"safety.c": "0" * 64},
+        "reference": {
+            "digits": 32,
+            "method": "",
+            "coefficient_gap": 0.0,
+            "derivation_gap": 0.0,
+            "constant_rounding": 0.0,
+        },
+        "seconds": 0.0,
+        "reason": "",
+        "label": "sampled",
+        "saddle_points": [],
+        "issf_margin_vs_rounding": {"checked": False, "reason": "none"},
+    }
+    (copy / "certificate.json").write_text(json.dumps(raw))
     files = write_report(copy, problem_path=path)
     rows = _parse(files.html.read_text(encoding="utf-8")).rows
     listed = next(row for row in rows if row[0] == "safety.c")

@@ -10,6 +10,7 @@ from fractions import Fraction
 
 import pytest
 
+from romsynth.certificate import Certificate, status_sentence
 from romsynth.certify import certify
 from romsynth.cli import main
 from romsynth.spec import load_problem
@@ -72,11 +73,37 @@ def _tamper(written, tmp_path, name: str, edit) -> tuple:
     return path, problem
 
 
+#: conditions whose value is a copy of a constant
+_VALUE_OF = {
+    "lyap2": "lambda",
+    "lyap1": "rho",
+    "gain_condition": "lambda",
+    "beta_fixed_point": "beta",
+    "region_closure": "c",
+    "w_in_box": "wbar",
+    "beta_within_cap": "beta",
+    "sector_bound": "L",
+}
+
+
 def _set_constant(data: dict, name: str, value: Fraction) -> None:
+    """Change a constant consistently: its double, its exact twin and every copy of it in a
+    condition, so that only the mathematics can reject it (not a twin mismatch)."""
+    text = f"{value.numerator}/{value.denominator}"
+    for c in data["conditions"]:
+        if name in c["exact"]:
+            c["exact"][name] = text
+        if name in (f"bound_{c['key']}", _VALUE_OF.get(c["key"])) or (
+            c["key"] == f"bound_{name}" or (c["key"] == "issf" and name == "issf_separation")
+        ):
+            c["exact"]["value"], c["value"] = text, float(value)
     for q in data["constants"]:
         if q["name"] == name:
-            q["exact"] = f"{value.numerator}/{value.denominator}"
+            q["exact"] = text
             q["value"] = float(value)
+            if q.get("lower") is not None and name != "issf_separation":
+                q["lower"] = min(q["lower"], float(value))  # a forger hides the sample too
+                q["ratio"] = None if q["ratio"] is None else q["value"] / q["lower"]
             return
     raise AssertionError(f"no constant {name}")
 
@@ -94,8 +121,8 @@ def _rejects(path, problem, *keys: str) -> None:
 
 def test_rejects_a_changed_P_entry(written, tmp_path) -> None:
     def edit(data):
-        rows = data["matrices"]["P"]["exact"]
-        rows[0][0] = "1/1000"  # P no longer dominates C'C
+        data["matrices"]["P"]["exact"][0][0] = "1/1000"  # P no longer dominates C'C
+        data["matrices"]["P"]["rows"][0][0] = 1 / 1000
 
     _rejects(*_tamper(written, tmp_path, "double_integrator", edit), "lyap1", "lyap2")
 
@@ -164,6 +191,7 @@ def test_rejects_a_consistent_but_different_pair(written, tmp_path) -> None:
         data["matrices"]["A"]["exact"] = [["-5", "0"], ["0", "-5"]]
         data["matrices"]["A"]["rows"] = [[-5.0, 0.0], [0.0, -5.0]]
         data["matrices"]["P"]["exact"] = [["2", "0"], ["0", "2"]]
+        data["matrices"]["P"]["rows"] = [[2.0, 0.0], [0.0, 2.0]]
         _set_constant(data, "lambda", Fraction(9))
 
     _rejects(*_tamper(written, tmp_path, "double_integrator", edit), "matrix_A")
@@ -189,6 +217,9 @@ def test_a_forged_negative_verdict_is_not_confirmed(tmp_path) -> None:
     for c in data["conditions"]:
         if c["key"] == "lyap2":
             c["key"], c["holds"] = "decay_above_alpha", False
+    # a forger who also rebuilds the summary sentence of the forged conditions
+    forged = Certificate.from_json(json.dumps(data))
+    data["summary"] = status_sentence("not_certified", forged.conditions)
     path = tmp_path / "certificate.json"
     path.write_text(json.dumps(data))
     report = verify(path, PROBLEMS / "double_integrator.yaml")

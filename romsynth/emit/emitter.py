@@ -40,8 +40,10 @@ class EmittedCode:
         File name -> SHA-256 of its bytes (README.md included).
     functions
         The emitted functions, in file order.
-    problem_sha256, certificate_sha256, certificate_status
-        What the code belongs to (None without a certificate).
+    problem_sha256, certificate_digest, certificate_status
+        What the code belongs to: the problem file's SHA-256, the certificate's digest
+        (:func:`romsynth.digest.certificate_digest`, carried by the code as a line
+        ``certificate digest: <hex>``) and status (None without a certificate).
     notes
         What was left out and why (no interface, no V).
     control
@@ -56,7 +58,7 @@ class EmittedCode:
     hashes: dict[str, str]
     functions: tuple[FunctionSpec, ...]
     problem_sha256: str
-    certificate_sha256: str | None
+    certificate_digest: str | None
     certificate_status: str | None
     notes: tuple[str, ...]
     control: sp.ImmutableMatrix | None = None
@@ -98,6 +100,7 @@ def emit(
     rom_filter: RomFilter,
     out_dir: str | Path,
     certificate: Certificate | None = None,
+    certificate_digest: str | None = None,
 ) -> EmittedCode:
     """Write ``<name>_safety.{h,c,py}``, ``<name>_harness.c`` and ``README.md`` to ``out_dir``.
 
@@ -113,6 +116,9 @@ def emit(
     certificate
         When given, V(x) and B(x) are emitted from its P, error coordinates and mu; it must
         belong to this problem file (``problem_sha256``).
+    certificate_digest
+        The certificate's digest, when the caller computed it from the file's JSON
+        (``romsynth emit``); by default computed from ``certificate.to_json()``.
 
     Returns
     -------
@@ -125,7 +131,9 @@ def emit(
     EmitError
         An expression uses an operation without a printer (exit 3).
     """
-    cert = None if certificate is None else certificate_data(problem, certificate)
+    cert = (
+        None if certificate is None else certificate_data(problem, certificate, certificate_digest)
+    )
     control = interface_control(problem, certificate)
     functions = build_functions(problem, rom_filter, control, cert)
     lay = Layout.of(problem, cert)
@@ -152,7 +160,7 @@ def emit(
         hashes=hashes,
         functions=tuple(spec for spec, _ in functions),
         problem_sha256=problem.source.sha256,
-        certificate_sha256=None if cert is None else cert.sha256,
+        certificate_digest=None if cert is None else cert.digest,
         certificate_status=None if cert is None else cert.status,
         notes=tuple(notes),
         control=control,

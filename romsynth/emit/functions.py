@@ -21,7 +21,7 @@ analysed:
 
 from __future__ import annotations
 
-import hashlib
+import json
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -29,6 +29,7 @@ import casadi as ca
 import sympy as sp
 
 from romsynth.certificate import Certificate
+from romsynth.digest import certificate_digest
 from romsynth.emit.graph import Builder, GraphError, Program
 from romsynth.errors import EXIT_BAD_INPUT, ExpressionError, RomsynthError
 from romsynth.filters import RomFilter, _matrix_to_casadi
@@ -97,9 +98,10 @@ class FunctionSpec:
 
 @dataclass(frozen=True)
 class CertificateData:
-    """What the emitted V and B need from a certificate, exact."""
+    """What the emitted V and B need from a certificate, exact (``digest``: the
+    certificate's :func:`romsynth.digest.certificate_digest`)."""
 
-    sha256: str
+    digest: str
     problem_sha256: str
     status: str
     P: tuple[tuple[Fraction, ...], ...] | None
@@ -129,8 +131,13 @@ def _names(problem: Problem) -> dict[str, sp.Symbol]:
     return names
 
 
-def certificate_data(problem: Problem, cert: Certificate) -> CertificateData:
+def certificate_data(
+    problem: Problem, cert: Certificate, digest: str | None = None
+) -> CertificateData:
     """Read P, T, mu from a certificate (the safe expression parser; no ``sympify``).
+
+    ``digest`` is the certificate's digest when the caller has the file's JSON (``romsynth
+    emit``); by default it is computed from ``cert.to_json()``, the bytes certify writes.
 
     Raises
     ------
@@ -167,7 +174,8 @@ def certificate_data(problem: Problem, cert: Certificate) -> CertificateData:
             else (Fraction(q.value) if q.value is not None else None)
         )
     constants = {c.name: c.value for c in cert.constants if c.value is not None}
-    digest = hashlib.sha256(cert.to_json().encode()).hexdigest()
+    if digest is None:
+        digest = certificate_digest(json.loads(cert.to_json()))
     return CertificateData(
         digest, cert.problem_sha256, cert.status, P, tuple(coords), mu, constants,
         _V_terms(cert, len(coords)),

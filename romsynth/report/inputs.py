@@ -1,8 +1,8 @@
 """What the report reads (the data contract); it computes nothing new.
 
 ``DIR/certificate.json`` (required)
-    Read with :meth:`romsynth.certificate.Certificate.read`; the raw JSON is kept as well,
-    for optional fields that the dataclass may not have yet (``code``).
+    Read with :meth:`romsynth.certificate.Certificate.read` (the strict reader of
+    :mod:`romsynth.certificate_schema`); the raw JSON is kept as well.
 the problem file
     ``problem_path``, or the certificate's ``problem_file`` (as given, then relative to the
     report folder's ancestors). Typeset only when its SHA-256 equals ``problem_sha256``.
@@ -28,7 +28,6 @@ certificate's, the file is not used.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -115,8 +114,8 @@ class ReportInputs:
 def load_inputs(folder: str | Path, problem_path: str | Path | None = None) -> ReportInputs:
     """Read the certificate, the problem and the optional data files of a report folder."""
     folder = Path(folder)
+    certificate = Certificate.read(folder / "certificate.json")  # strict: ProblemError (exit 2)
     raw = json.loads((folder / "certificate.json").read_text())
-    certificate = _certificate(raw)
     warnings: list[str] = []
     problem = _problem_view(certificate, folder, problem_path)
     nominal, nominal_note = _nominal(folder, certificate, warnings)
@@ -134,12 +133,6 @@ def load_inputs(folder: str | Path, problem_path: str | Path | None = None) -> R
         code,
         tuple(warnings),
     )
-
-
-def _certificate(raw: dict) -> Certificate:
-    """The certificate, ignoring fields this version's dataclass does not know (``code``)."""
-    known = {f.name for f in dataclasses.fields(Certificate)}
-    return Certificate.from_json(json.dumps({k: v for k, v in raw.items() if k in known}))
 
 
 # ------------------------------------------------------------------------------ problem

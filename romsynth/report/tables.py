@@ -154,7 +154,8 @@ def validation_section(inputs: ReportInputs) -> list[Block]:
 
 def _code_files(inputs: ReportInputs) -> list[Block]:
     code = inputs.code
-    recorded = (code.record or {}).get("file_hashes") or {}
+    record = code.record or {}
+    recorded = record.get("files") or record.get("file_hashes") or {}
     rows = []
     for name, sha, size in code.files:
         claim = recorded.get(name) or recorded.get(name.rsplit("/", 1)[-1])
@@ -181,6 +182,7 @@ def _code_record(record: dict | None) -> list[Block]:
         "nan_free",
         "label",
         "reason",
+        "certificate_digest",
     )
     rows = tuple(
         (k, yes_no(record[k]) if isinstance(record[k], bool) else num(record[k]))

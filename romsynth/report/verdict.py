@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter
 
 from romsynth.certificate import Certificate, Condition
+from romsynth.digest import certificate_digest
 from romsynth.report.doc import Block, Box, Code, Details, Table, para
 from romsynth.report.fmt import num
 from romsynth.report.inputs import ReportInputs
@@ -152,6 +153,11 @@ def verdict_box(inputs: ReportInputs) -> Box:
             " (sha256 ",
             Code(cert.problem_sha256),
             ").",
+        ),
+        para(
+            "Certificate digest ",
+            Code(certificate_digest(inputs.raw)),
+            " (SHA-256 of the certificate without its code record; the emitted code carries it).",
         ),
     ]
     numbers = _key_numbers(cert)

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -92,6 +91,7 @@ class _Checker:
         self.progress = progress
         self.checks: list[Check] = []
         self.negative = False
+        self.certificate_path: Path | None = None
 
     def record(self, key: str, holds: bool, detail: str, field: str = "") -> bool:
         check = Check(key, bool(holds), detail, field)
@@ -157,20 +157,15 @@ def verify(
     except OSError as exc:
         raise ProblemError(f"cannot read the file: {exc.strerror}", "", str(problem_path)) from None
     checker = _Checker(cert, raw, str(problem_path), progress)
+    checker.certificate_path = Path(certificate_path)
     with contextlib.suppress(_Failed):  # a failed check that later ones depend on
         _run(checker)
     return VerifyReport(tuple(checker.checks), checker.negative)
 
 
 def _read_certificate(path: str | Path) -> Certificate:
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ProblemError(f"cannot read the file: {exc.strerror}", "", str(path)) from None
-    try:
-        return Certificate.from_json(text)
-    except (json.JSONDecodeError, TypeError, KeyError, ValueError) as exc:
-        raise ProblemError(f"not a romsynth certificate: {exc}", "", str(path)) from None
+    """The strict reader (romsynth.certificate_schema): ProblemError names the JSON path."""
+    return Certificate.read(path)
 
 
 # --------------------------------------------------------------------------------- run
@@ -212,8 +207,38 @@ def _run(ck: _Checker) -> None:
     c = _check_theorem(ck, model, dyn, _claimed_bounds(ck))
     claims.check_sentences(ck, problem, model.undercut, c)
     _check_domain(ck, dyn, P)
+    _check_sector_record(ck, dyn)
     _check_bounds(ck, model, dyn)
     _check_start(ck, model, dyn, P)
+    _check_code(ck)
+
+
+def _check_code(ck: _Checker) -> None:
+    """The code folder beside the certificate carries its digest, file by file."""
+    from romsynth.digest import check_code_folder
+
+    if ck.certificate_path is None:
+        return
+    found = check_code_folder(ck.certificate_path)
+    ck.record(
+        "code_folder",
+        found.ok,
+        found.detail if found.present else f"{found.detail}: nothing to compare",
+        "code.files" if not found.ok else "",
+    )
+
+
+def _check_sector_record(ck: _Checker, dyn: _Dynamics) -> None:
+    """The sector condition shows the confirmed constant (L, or the largest row entry)."""
+    if ck.cert.condition("sector_bound") is None:
+        return
+    if dyn.rows is not None:
+        largest = max((v for row in dyn.rows[0] + dyn.rows[1] for v in row), default=Fraction(0))
+        if ck.cert.constant("L_rows_max") is not None:
+            _same(ck, "L_rows_max", largest, "max_ij L_ij")
+        claims.compare_condition(ck, "sector_bound", largest, None)
+    elif dyn.sector is not None and ck.cert.constant("L") is not None:
+        claims.compare_condition(ck, "sector_bound", ck.constant("L"), None)
 
 
 def _run_negative(ck: _Checker) -> None:
@@ -840,7 +865,6 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         M = _block(top, PE, PE.transpose(), _identity(q) * (-_fq(gamma)))
     n = M.nrows()
     m2 = ck.margin("lyap2")
-    _margin_is_the_margin(ck, "lyap2", M * (-1), m2)
     ok, index = _positive_definite(M * (-1) - _identity(n) * _fq(m2))
     ck.require(
         "lyap2",
@@ -850,8 +874,8 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         + ("" if ok else f"; leading minor {index} is not positive")
         + ")",
     )
+    _margin_is_the_margin(ck, "lyap2", M * (-1), m2)
     m1 = ck.margin("lyap1")
-    _margin_is_the_margin(ck, "lyap1", P - C.transpose() * C * _fq(rho), m1)
     ok, index = _positive_definite(
         P - C.transpose() * C * _fq(rho) - _identity(P.nrows()) * _fq(m1)
     )
@@ -862,6 +886,7 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         + ("" if ok else f"; leading minor {index} is not positive")
         + ")",
     )
+    _margin_is_the_margin(ck, "lyap1", P - C.transpose() * C * _fq(rho), m1)
     return P
 
 
@@ -1217,8 +1242,11 @@ def _confirm_delta(ck, model, box, region, budget, sup_norm, dyn, rom_filter) ->
     if model.discrepancy.verdict.exact:
         ck.require(
             "bound_delta",
-            claim is not None and claim >= 0,
-            "d = 0 proved symbolically (re-derived): delta = 0",
+            claim == 0,
+            "d = 0 proved symbolically (re-derived): delta = 0"
+            if claim == 0
+            else f"d = 0 is proved symbolically, so delta is 0, not {claim}",
+            "constants[delta]",
         )
         return claim
     if claim is None:
@@ -1432,7 +1460,7 @@ def _check_theorem(
     if sigma is not None:
         c += sigma * bounds.delta * bounds.delta / 4
     c /= alpha
-    _same(ck, "c", c, "(sigma delta^2/4 + iota/mu)/alpha")
+    _same(ck, "c", c, "(sigma delta^2/4 + iota/mu)/alpha", key="inflation")
     ck.require(
         "region_closure", c <= cbar, f"c = {float(c):.6g} <= cbar = {float(cbar):.6g}",
         "constants[cbar]",
@@ -1450,11 +1478,11 @@ def _check_theorem(
     return c
 
 
-def _same(ck: _Checker, name: str, rebuilt: Fraction, formula: str) -> None:
+def _same(ck: _Checker, name: str, rebuilt: Fraction, formula: str, key: str = "") -> None:
     """The certificate's constant ``name`` is exactly the rebuilt value."""
     claimed = ck.constant(name)
     ck.require(
-        name,
+        key or name,
         claimed == rebuilt,
         f"{name} = {float(rebuilt):.6g} = {formula}, rebuilt exactly"
         if claimed == rebuilt

@@ -152,9 +152,13 @@ def _constant_twins(cert, certified: bool) -> list[tuple[str, str]]:
                     )
                 )
         if q.ratio is not None:
-            ok = q.lower not in (None, 0) and q.value is not None
-            if not ok or abs(q.ratio - q.value / q.lower) > 1e-9 * abs(q.ratio):
-                bad.append((f"{path}.ratio", f"{path}: ratio {q.ratio!r} != value / lower"))
+            # the tightness of a bound: sound / sampled for a sup, sampled / sound for an inf
+            ok = q.lower not in (None, 0) and q.value not in (None, 0)
+            if ok:
+                want = q.lower / q.value if q.name in _INFIMA else q.value / q.lower
+                ok = abs(q.ratio - want) <= 1e-9 * abs(want)
+            if not ok:
+                bad.append((f"{path}.ratio", f"{path}: ratio {q.ratio!r} is not the tightness"))
     return bad
 
 
@@ -384,6 +388,8 @@ def compare_condition(ck, key: str, value: Fraction | None, margin: Fraction | N
 def check_sentences(ck, problem, undercut, c: Fraction) -> None:
     """The guarantee, the scope and the notes are the sentences of the rebuilt c."""
     cert = ck.cert
+    if c < 0:
+        ck.require("inflation", False, f"the rebuilt inflation c = {float(c):.6g} is negative")
     pairs = (
         ("guarantee", cert.guarantee, explain.guarantee_sentence(c)),
         ("scope", cert.scope, explain.SCOPE),
