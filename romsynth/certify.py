@@ -1526,7 +1526,11 @@ def _outcome_at(
 def _w_box(dynamics) -> Fraction | None:
     """The declared box |w_i| <= w_bound of a remainder that depends on w (local route)."""
     bound = getattr(dynamics, "w_bound", None)
-    return None if bound is None else exact.to_fraction(float(bound))  # the box the bounder used
+    if bound is None:
+        return None
+    if isinstance(bound, sp.Rational):  # the declared bound itself
+        return Fraction(int(bound.p), int(bound.q))
+    return exact.to_fraction(math.nextafter(float(bound), -math.inf))  # a rational below it
 
 
 def _beta_max(dynamics, check) -> Fraction | None:
@@ -1813,7 +1817,7 @@ def _bound_condition(q: Quantity) -> Condition:
         detail=(
             f"sound bound {q.value:.6g}, sampled {q.lower:.6g}, ratio {q.ratio:.4g}"
             if ok and q.label == "interval" and q.lower is not None and q.ratio is not None
-            else (f"{q.value:.6g}" if ok else "not bounded")
+            else ((q.how if q.label == "symbolic" else f"{q.value:.6g}") if ok else "not bounded")
         ),
     )
 

@@ -101,6 +101,13 @@ def _tampered(path, tmp_path, name: str, factor: Fraction):
         if q["name"] == name:
             value = Fraction(q["exact"]) * factor
             q["exact"], q["value"] = f"{value.numerator}/{value.denominator}", float(value)
+            q["lower"] = None if q.get("lower") is None else min(q["lower"], float(value))
+            q["ratio"] = None if q["lower"] is None else q["value"] / q["lower"]
+    for c in data["conditions"]:  # and every copy, so that only the mathematics can reject
+        if name in c["exact"]:
+            c["exact"][name] = f"{value.numerator}/{value.denominator}"
+        if c["key"] == f"bound_{name}":
+            c["exact"]["value"], c["value"] = c["exact"][name], float(value)
     out = tmp_path / "tampered.json"
     out.write_text(json.dumps(data))
     return verify(out, PROBLEM)
@@ -111,8 +118,10 @@ def test_verify_rejects_a_halved_delta(written, tmp_path) -> None:
     report = _tampered(path, tmp_path, "delta", Fraction(1, 2))
     assert not report.ok
     failing = {c.key: c for c in report.checks if not c.holds}
-    assert "bound_delta" in failing, list(failing)
-    assert "violated" in failing["bound_delta"].detail  # the sampled value exceeds the claim
+    # c, wbar and iota are rebuilt from delta: a halved delta is refused there, before the
+    # re-bound (tests/test_verify_independent.py reaches the re-bound with a consistent
+    # certificate written by a broken bounder)
+    assert {"bound_delta", "inflation", "wbar"} & set(failing), list(failing)
 
 
 def test_verify_rejects_a_beta_cap_below_beta(written, tmp_path) -> None:

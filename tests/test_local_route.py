@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 import pytest
 
+from romsynth.certificate import status_sentence
 from romsynth.certify import CertifyOptions, certify
+from romsynth.explain import guarantee_sentence
 from romsynth.spec import load_problem, load_problem_text
 from romsynth.synthesis.local import SectorBounds
 from romsynth.verify import verify
@@ -61,7 +65,12 @@ def test_a_too_small_sector_bound_is_rejected_by_verify_and_refuted(tmp_path, mo
     assert cert.status == "refuted", cert.summary
     assert cert.validation["violations"]
     forged = tmp_path / "certificate.json"
-    forged.write_text(cert.to_json().replace('"status": "refuted"', '"status": "certified"'))
+    # the forger restores every sentence a certified certificate has
+    data = json.loads(cert.to_json())
+    data["status"] = "certified"
+    data["summary"] = status_sentence("certified", cert.conditions)
+    data["guarantee"] = guarantee_sentence(Fraction(cert.constant("c").exact))
+    forged.write_text(json.dumps(data))
     report = verify(forged, source)
     assert not report.ok
     assert "sector_bound" in [c.key for c in report.checks if not c.holds]

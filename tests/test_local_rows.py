@@ -233,13 +233,15 @@ def test_a_tampered_P_or_margin_breaks_the_row_wise_lmi(planar, tmp_path) -> Non
     def halve_p11(data):
         P = data["matrices"]["P"]["exact"]
         P[0][0] = str(Fraction(P[0][0]) / 2)
+        data["matrices"]["P"]["rows"][0][0] = float(Fraction(P[0][0]))  # consistently
 
     failing = _failing(*_tampered(planar, tmp_path, halve_p11))
     assert [c.key for c in failing] == ["lyap2"]
 
     def forge_lambda(data):
         # lambda = 10 > 2K breaks the LMI; a negative margin must not hide it
-        _lyap2(data)["exact"].update({"lambda": "10", "margin": "-1000"})
+        _lyap2(data)["exact"].update({"lambda": "10", "margin": "-1000", "value": "10"})
+        _lyap2(data).update({"margin": -1000.0, "value": 10.0})  # the doubles beside them
         for q in data["constants"]:
             if q["name"] == "lambda":
                 q["exact"], q["value"] = "10", 10.0
@@ -262,6 +264,7 @@ def test_a_remainder_in_w_gets_row_wise_w_columns_checked(tmp_path) -> None:
     assert {"sector_bound", "sector_bound_w", "w_in_box", "lyap2"} <= keys
 
     data["matrices"]["L_rows"]["exact"][0][2] = "3/20"  # half of sup |d phi / d r_ff| = b
+    data["matrices"]["L_rows"]["rows"][0][2] = 0.15  # consistently: the re-bound rejects it
     forged = tmp_path / "forged.json"
     forged.write_text(json.dumps(data))
     failing = _failing(forged, problem)

@@ -54,6 +54,7 @@ def test_verify_rejects_a_tampered_sos_certificate(written, tmp_path, where) -> 
     data = json.loads(path.read_text())
     if where == "V":
         data["matrices"]["V"]["exact"][0] = "1/2"  # V no longer dominates rho ||Cz||^2
+        data["matrices"]["V"]["rows"][0] = 0.5  # consistently: only the mathematics can reject
     elif where == "lyap2":
         data["matrices"]["sos"]["lyap2"]["exact"][0][0] = "0"
     else:
@@ -63,7 +64,8 @@ def test_verify_rejects_a_tampered_sos_certificate(written, tmp_path, where) -> 
     forged.write_text(json.dumps(data))
     report = verify(forged, CUBIC)
     assert not report.ok
-    assert {"lyap1", "lyap2"} & {c.key for c in report.checks if not c.holds}
+    failing = {c.key for c in report.checks if not c.holds}
+    assert {"lyap1", "lyap2", "gram_lyap2", "gram_s_0"} & failing, failing
 
 
 def test_the_local_route_cannot_certify_it_and_names_the_analytic_sector_limit() -> None:

@@ -332,7 +332,7 @@ class SosSimulationProgram:
         answer = None
         for name in self.solver_names:
             answer = self._solve_with(decay, name)
-            attempts.append(f"{name}: {answer.status} in {answer.seconds:.3f} s")
+            attempts.append(f"{name}: {answer.status}")  # timings: the sweep record only
             if answer.found or answer.status == "infeasible":
                 break
         return dataclasses.replace(answer, attempts=tuple(attempts))
@@ -360,7 +360,7 @@ class SosSimulationProgram:
         attempts: list[str] = []
         for name in self.solver_names:
             answer = self._solve_with(decay, name)
-            note = f"{name}: {answer.status} in {answer.seconds:.3f} s"
+            note = f"{name}: {answer.status}"  # timings: the sweep record only
             if not answer.found:
                 attempts.append(note)
                 if answer.status == "infeasible":

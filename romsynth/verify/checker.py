@@ -35,6 +35,7 @@ Exit codes: 0 when every condition holds, 1 when any fails, 2 on bad input.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import math
 from collections.abc import Callable
@@ -92,6 +93,7 @@ class _Checker:
         self.checks: list[Check] = []
         self.negative = False
         self.certificate_path: Path | None = None
+        self.derived: list[float] = []  # values verify derived that prose may quote
 
     def record(self, key: str, holds: bool, detail: str, field: str = "") -> bool:
         check = Check(key, bool(holds), detail, field)
@@ -200,13 +202,14 @@ def _run(ck: _Checker) -> None:
     )
     claims.check_labels(ck)
     problem = _with_interface(ck, load_problem_bytes(ck.raw, ck.problem_path))
-    model = derive_model(problem)
+    model = _derived(problem)
     claims.check_hypotheses(ck, problem, model.discrepancy.verdict.exact)
     dyn = _check_matrices(ck, model, bound_sector=cert.route != "sos")
     P = _check_sos(ck, dyn) if cert.route == "sos" else _check_lmis(ck, model, dyn)
     c = _check_theorem(ck, model, dyn, _claimed_bounds(ck))
     claims.check_sentences(ck, problem, model.undercut, c)
     _check_domain(ck, dyn, P)
+    claims.check_prose(ck, ck.derived)
     _check_sector_record(ck, dyn)
     _check_bounds(ck, model, dyn)
     _check_start(ck, model, dyn, P)
@@ -239,6 +242,12 @@ def _check_sector_record(ck: _Checker, dyn: _Dynamics) -> None:
         claims.compare_condition(ck, "sector_bound", largest, None)
     elif dyn.sector is not None and ck.cert.constant("L") is not None:
         claims.compare_condition(ck, "sector_bound", ck.constant("L"), None)
+
+
+@functools.lru_cache(maxsize=16)
+def _derived(problem) -> SymbolicModel:
+    """The symbolic model of a problem (frozen, so a repeated verify re-derives nothing)."""
+    return derive_model(problem)
 
 
 def _run_negative(ck: _Checker) -> None:
@@ -502,7 +511,7 @@ def _local_inverse(ck: _Checker, p, T: sp.Matrix, z: list) -> dict:
 
 def _z_sector(ck: _Checker, phi: sp.Matrix, z: list, bounds) -> Fraction | None:
     """phi(z) = M(z) z with M the mean of d phi/dz along [0, z] (or sup ||d phi/dz||)."""
-    from romsynth.bounds import Box, sup_spectral_norm
+    from romsynth.verify.enclose import enclosing_interval, sup_spectral_norm
 
     if all(e.is_polynomial(*z) for e in phi):
         s = sp.Symbol("_t", positive=True)
@@ -510,8 +519,13 @@ def _z_sector(ck: _Checker, phi: sp.Matrix, z: list, bounds) -> Fraction | None:
         M = jac.applyfunc(lambda e: sp.integrate(sp.expand(e), (s, 0, 1)))
     else:
         M = phi.jacobian(z)
-    box = Box(tuple(z), tuple(-float(b) for b in bounds), tuple(float(b) for b in bounds))
-    result = sup_spectral_norm(M, box, time_limit=VERIFY_TIME)
+    box = {}
+    for zi, b in zip(z, bounds, strict=True):
+        top = enclosing_interval(b)[1]
+        box[zi] = (-top, top)
+    claim = ck.optional("L")
+    # the box budget of the shared bounder's default: re-bounds are never coarser
+    result = sup_spectral_norm(M, box, time_limit=VERIFY_TIME, max_boxes=20_000, target=claim)
     return _confirm_sector(ck, "L", "sup ||phi||/||z||", result)
 
 
@@ -519,13 +533,14 @@ def _confirm_sector(ck: _Checker, name: str, what: str, result) -> Fraction | No
     claimed = ck.optional(name)
     holds = result.upper is not None and claimed is not None and Fraction(result.upper) <= claimed
     shown = None if claimed is None else float(claimed)
+    upper = None if result.upper is None else float(result.upper)
     ck.require(
         "sector_bound" if name == "L" else "sector_bound_w",
         holds,
-        f"re-bounded: {what} <= {result.upper} <= claimed {name} = {shown}"
+        f"re-bounded: {what} <= {upper} <= claimed {name} = {shown}"
         if holds
         else f"cannot confirm the claimed sector bound {name} = {shown}: the recomputed sound "
-        f"bound is {result.upper} (sampled {result.lower})",
+        f"bound is {upper} (sampled {result.sampled})",
     )
     return claimed
 
@@ -534,18 +549,19 @@ def _joint_sector(ck: _Checker, dyn: _Dynamics, phi, z, w, bounds, w_bound) -> _
     """||phi|| <= L ||z|| + L_w ||w|| on D x {|w_i| <= w_bound} (mean value theorem)."""
     import dataclasses
 
-    from romsynth.bounds import Box, sup_spectral_norm
+    from romsynth.verify.enclose import enclosing_interval, sup_spectral_norm
 
     if w_bound is None:
         raise ValueError("the remainder depends on w but no disturbance_bound is declared")
     wmax = float(w_bound)
-    box = Box(
-        tuple(z) + tuple(w),
-        tuple(-float(b) for b in bounds) + (-wmax,) * len(w),
-        tuple(float(b) for b in bounds) + (wmax,) * len(w),
-    )
-    Lz = sup_spectral_norm(phi.jacobian(z), box, time_limit=VERIFY_TIME)
-    Lw = sup_spectral_norm(phi.jacobian(w), box, time_limit=VERIFY_TIME)
+    box = {}
+    for s, b in zip(list(z) + list(w), list(bounds) + [w_bound] * len(w), strict=True):
+        top = enclosing_interval(b)[1]
+        box[s] = (-top, top)
+    # the box budget of the shared bounder's default: re-bounds are never coarser
+    budget = {"time_limit": VERIFY_TIME, "max_boxes": 20_000}
+    Lz = sup_spectral_norm(phi.jacobian(z), box, target=ck.optional("L"), **budget)
+    Lw = sup_spectral_norm(phi.jacobian(w), box, target=ck.optional("L_w"), **budget)
     return dataclasses.replace(
         dyn,
         sector=_confirm_sector(ck, "L", "sup ||d phi/dz||", Lz),
@@ -571,7 +587,7 @@ def _row_sector(ck: _Checker, dyn: _Dynamics, z: list, w: list, w_bound) -> _Dyn
     """
     import dataclasses
 
-    from romsynth.bounds import Box
+    from romsynth.verify.enclose import enclosing_interval
 
     p, q = len(z), len(w)
     rows = (ck.cert.matrices.get("L_rows") or {}).get("exact")
@@ -594,11 +610,10 @@ def _row_sector(ck: _Checker, dyn: _Dynamics, z: list, w: list, w_bound) -> _Dyn
     if q and w_bound is None:
         ck.require("sector_bound_w", False, "the remainder depends on w but no disturbance_bound")
     wmax = sp.sympify(w_bound) if q else sp.Integer(0)
-    box = Box(
-        tuple(z) + tuple(w),
-        tuple(-b for b in dyn.bounds) + (-wmax,) * q,
-        tuple(dyn.bounds) + (wmax,) * q,
-    )
+    box = {}
+    for s, b in zip(list(z) + list(w), list(dyn.bounds) + [wmax] * q, strict=True):
+        top = enclosing_interval(b)[1]
+        box[s] = (-top, top)
     phi = dyn.phi
     Lz = _confirm_rows(ck, "sector_bound", "L", "z", phi, z, [r[:p] for r in claims], box)
     Lw = (
@@ -626,16 +641,16 @@ def _confirm_rows(
 ) -> tuple[tuple[Fraction, ...], ...]:
     """Every claimed entry >= the recomputed sound bound of sup |d phi_i / d v_j| (one record;
     the first failing entry is named with both numbers)."""
-    from romsynth.bounds import sup_abs
+    from romsynth.verify.enclose import sup_abs
 
-    def bound(expr: sp.Expr, label: str, rel_tol: float):
+    def bound(expr: sp.Expr, label: str, rel_tol: float, claim: Fraction):
         return sup_abs(
             expr,
             box,
-            quantity=label,
             time_limit=VERIFY_TIME,
             max_boxes=VERIFY_BOXES,
             rel_tol=rel_tol,
+            target=claim,
         )
 
     bounded, zeros, worst = 0, 0, None
@@ -644,7 +659,7 @@ def _confirm_rows(
             claim = claims[i][j]
             entry = f"{name}[{i},{j}] (d phi_{i} / d {s.name})"
             d = sp.diff(e, s)
-            d = sp.expand(d) if d.is_polynomial(*box.symbols) else d
+            d = sp.expand(d) if d.is_polynomial(*box) else d
             if d == 0:
                 if claim != 0:
                     ck.require(
@@ -655,18 +670,18 @@ def _confirm_rows(
                     )
                 zeros += 1
                 continue
-            result = bound(d, entry, 1e-3)
+            result = bound(d, entry, 1e-3, claim)
             if result.upper is None or Fraction(result.upper) > claim:
-                result = bound(d, entry, 1e-7)  # tighter before rejecting a close claim
-            upper = result.upper
+                result = bound(d, entry, 1e-7, claim)  # tighter before rejecting a close claim
+            upper = None if result.upper is None else float(result.upper)
             holds = upper is not None and Fraction(upper) <= claim
             if not holds and claim == 0 and sp.simplify(d) == 0:
                 zeros += 1  # identically 0 once simplified: 0 is exact
                 continue
             if not holds:
-                if result.lower is not None and result.lower > float(claim):
+                if result.sampled is not None and result.sampled > float(claim):
                     why = (
-                        f"violated: |d phi_{i} / d {s.name}| reaches {result.lower:.6g} at "
+                        f"violated: |d phi_{i} / d {s.name}| reaches {result.sampled:.6g} at "
                         f"{tuple(round(v, 6) for v in result.witness)}"
                     )
                 else:
@@ -678,7 +693,7 @@ def _confirm_rows(
                     f"{'none' if upper is None else f'{upper:.6g}'} ({why})",
                 )
             bounded += 1
-            ratio = Fraction(upper) / claim if claim else Fraction(0)
+            ratio = Fraction(result.upper) / claim if claim else Fraction(0)
             if worst is None or ratio > worst[0]:
                 worst = (ratio, entry, upper, claim)
     detail = (
@@ -703,6 +718,39 @@ def _exact_left_solve(rhs: sp.Matrix, basis: sp.Matrix) -> sp.Matrix:
     return X.applyfunc(sp.nsimplify)
 
 
+def _check_coordinate_record(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> None:
+    """The error coordinates and the components of w shown are the problem's."""
+    shown = [
+        {"name": n, "expr": sp.sstr(e), "bound": None if b is None else sp.sstr(b)}
+        for n, e, b in zip(dyn.names, dyn.T, dyn.bounds, strict=True)
+    ]
+    theirs = [dict(c) for c in ck.cert.error_coordinates]
+    ck.require(
+        "error_coordinates",
+        theirs == shown,
+        "the error coordinates shown are the problem's"
+        if theirs == shown
+        else f"the error coordinates shown differ from the problem's: {shown}",
+        "error_coordinates",
+    )
+    p = model.problem
+    r, r_ff = p.interface.reference, p.interface.feedforward or ()
+    names = {
+        "jkd": [f"{s.name}_dot - {f.name}" for s, f in zip(r, r_ff, strict=True)],
+        "rdot": [f"{s.name}_dot" for s in r],
+        "rdot_and_rff": [f"{s.name}_dot" for s in r] + [f.name for f in r_ff],
+    }[dyn.kind]
+    components = ck.cert.disturbance.get("components")
+    ck.require(
+        "disturbance_components",
+        components == names,
+        f"w = ({', '.join(names)})"
+        if components == names
+        else f"the components of w shown ({components}) are not ({', '.join(names)})",
+        "disturbance.components",
+    )
+
+
 def _cert_matrix(ck: _Checker, name: str) -> sp.Matrix:
     record = ck.cert.matrices.get(name)
     if not record or "exact" not in record:
@@ -724,6 +772,7 @@ def _check_matrices(ck: _Checker, model: SymbolicModel, bound_sector: bool = Tru
             "error_dynamics", False, f"the problem's error dynamics are not exactly linear: {exc}"
         )
     ck.record("error_dynamics", True, f"z = ({', '.join(dyn.names)}), w = {dyn.kind} (recomputed)")
+    _check_coordinate_record(ck, model, dyn)
     for name in ("A", "E", "C"):
         mine = getattr(dyn, name)
         theirs = _cert_matrix(ck, name)
@@ -813,7 +862,7 @@ def _margin_is_the_margin(
     best = float(values.min())
     scale = float(np.abs(values).max()) or 1.0
     ok = float(claimed) >= best * (1 - MARGIN_REL_TOL) - 1e-12 * scale
-    ck.require(
+    ck.record(  # later checks do not depend on it: record, and go on
         f"{key}_margin",
         ok,
         f"the recorded margin {float(claimed):.6g} is the margin ({best:.6g}, to "
@@ -1136,14 +1185,15 @@ class _Claims:
 
 
 def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims:
-    from romsynth.bounds import Box, inf, sup_norm, sup_spectral_norm
     from romsynth.safety import problem_filter
+    from romsynth.verify.enclose import enclosing_interval, inf, sup_norm, sup_spectral_norm
 
     p = model.problem
     ws = p.certificate.workspace
-    box = Box(
-        tuple(ws.symbols), tuple(float(v) for v in ws.lower), tuple(float(v) for v in ws.upper)
-    )
+    box = {
+        s: (enclosing_interval(lo)[0], enclosing_interval(hi)[1])
+        for s, lo, hi in zip(ws.symbols, ws.lower, ws.upper, strict=True)
+    }
     cbar = ck.constant("cbar")
     rom_filter = problem_filter(p)
     region = (rom_filter.h, sp.Rational(cbar.numerator, cbar.denominator))
@@ -1158,9 +1208,9 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
         claim = ck.optional(name)
         if claim is None:
             return Fraction(0)
-        result = compute()
-        upper = getattr(result, "upper", None)
-        lower = getattr(result, "lower", None)
+        result = compute(claim)  # stops as soon as the claim is confirmed (or violated)
+        upper = None if result.upper is None else float(result.upper)
+        lower = result.sampled
         if lower is not None and lower > float(claim) * (1 + 1e-12):
             ck.require(
                 f"bound_{name}",
@@ -1168,7 +1218,7 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
                 f"the claimed {name} = {float(claim):.6g} is violated: the quantity "
                 f"reaches {lower:.6g} at {result.witness}",
             )
-        holds = upper is not None and Fraction(upper) <= claim
+        holds = result.upper is not None and result.upper <= claim
         ck.require(
             f"bound_{name}",
             holds,
@@ -1187,18 +1237,24 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
             for J, k in zip(jacobians, kappas, strict=True)
         ]
         a0 = confirm(
-            "A0", lambda: sup_norm(drifts[0], box, region=region, **forms(drifts), **budget)
+            "A0",
+            lambda claim: sup_norm(
+                drifts[0], box, region=region, target=claim, **forms(drifts), **budget
+            ),
         )
     if ck.optional("A1") is not None:
         gains = [sp.ImmutableMatrix(J * p.rom.actuation) for J in jacobians]
         a1 = confirm(
-            "A1", lambda: sup_spectral_norm(gains[0], box, region=region, **forms(gains), **budget)
+            "A1",
+            lambda claim: sup_spectral_norm(
+                gains[0], box, region=region, target=claim, **forms(gains), **budget
+            ),
         )
     if ck.optional("A2") is not None:
         a2 = confirm(
             "A2",
-            lambda: sup_spectral_norm(
-                jacobians[0], box, region=region, **forms(jacobians), **budget
+            lambda claim: sup_spectral_norm(
+                jacobians[0], box, region=region, target=claim, **forms(jacobians), **budget
             ),
         )
     needs = {"jkd": (not dyn.vanishes, False), "rdot": (True, True), "rdot_and_rff": (True, True)}
@@ -1221,18 +1277,20 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
         box,
         region=region,
         time_limit=VERIFY_TIME,
+        max_boxes=20_000,  # the shared bounder's default: re-bounds are never coarser
         rel_tol=0.5,
         **forms(separations),
     )
-    ok = separation.rigorous is not None and separation.rigorous > 0
+    ok = separation.lower is not None and separation.lower > 0
+    shown = None if separation.lower is None else float(separation.lower)
     ck.require(
         "issf",
         ok,
-        f"inf over Y_cbar of max(||L_g h||^2, -b) >= {separation.rigorous} > 0: Y_cbar misses "
+        f"inf over Y_cbar of max(||L_g h||^2, -b) >= {shown} > 0: Y_cbar misses "
         "{a = 0, b >= 0}, so a . kappa > b strictly there"
         if ok
         else "could not prove Y_cbar clear of {a = 0, b >= 0} "
-        f"(rigorous inf {separation.rigorous})",
+        f"(rigorous inf {shown})",
     )
     return _Claims(delta, a0, a1, a2)
 
@@ -1265,14 +1323,15 @@ def _confirm_delta(ck, model, box, region, budget, sup_norm, dyn, rom_filter) ->
     d = sp.ImmutableMatrix(sp.Matrix(d).subs(on_y))
     if not d.free_symbols <= set(p.rom.states):
         return _confirm_delta_on_z(ck, model, box, region, budget, sup_norm, dyn, rom_filter)
-    result = sup_norm(d, box, region=region, **budget)
-    holds = result.upper is not None and Fraction(result.upper) <= claim
+    result = sup_norm(d, box, region=region, target=claim, **budget)
+    holds = result.upper is not None and result.upper <= claim
+    upper = None if result.upper is None else float(result.upper)
     ck.require(
         "bound_delta",
         holds,
-        f"re-bounded: sup ||d|| <= {result.upper} <= claimed {float(claim):.6g}"
+        f"re-bounded: sup ||d|| <= {upper} <= claimed {float(claim):.6g}"
         if holds
-        else f"cannot confirm delta = {float(claim):.6g} (sound bound {result.upper})",
+        else f"cannot confirm delta = {float(claim):.6g} (sound bound {upper})",
     )
     return claim
 
@@ -1326,7 +1385,9 @@ def _confirm_delta_on_z(ck, model, box, region, budget, sup_norm, dyn, rom_filte
         )
     alternatives = {"alternatives": forms[1:]} if len(forms) > 1 else {}
     if not forms[0].free_symbols & set(z):  # the other states enter only through y
-        result = sup_norm(forms[0], box, region=region, **alternatives, **budget)
+        result = sup_norm(
+            forms[0], box, region=region, target=claim, **alternatives, **budget
+        )
         where = "Y_cbar (d(Phi(y, z, kappa(y))) does not depend on z)"
     else:
         cap = ck.optional("beta_cap")
@@ -1354,26 +1415,28 @@ def _confirm_delta_on_z(ck, model, box, region, budget, sup_norm, dyn, rom_filte
                 box,
                 region=region,
                 ellipsoid=(tuple(z), P, _rational(cap)),
+                target=claim,
                 **alternatives,
                 **budget,
             )
         except ValueError as exc:  # P not exactly symmetric positive definite, no map
             ck.require("bound_delta", False, f"the ellipsoid z'Pz <= beta_cap is unusable: {exc}")
         where = f"Y_cbar x {{z'Pz <= beta_cap = {float(cap):.6g}}} (exact P, exact rational map)"
-    if result.lower is not None and result.lower > float(claim) * (1 + 1e-12):
+    if result.sampled is not None and result.sampled > float(claim) * (1 + 1e-12):
         ck.require(
             "bound_delta",
             False,
             f"the claimed delta = {float(claim):.6g} is violated: ||d|| reaches "
-            f"{result.lower:.6g} in {where} at {result.witness}",
+            f"{result.sampled:.6g} in {where} at {result.witness}",
         )
-    holds = result.upper is not None and Fraction(result.upper) <= claim
+    holds = result.upper is not None and result.upper <= claim
+    upper = None if result.upper is None else float(result.upper)
     ck.require(
         "bound_delta",
         holds,
-        f"re-bounded over {where}: sup ||d|| <= {result.upper:.6g} <= claimed {float(claim):.6g}"
+        f"re-bounded over {where}: sup ||d|| <= {upper:.6g} <= claimed {float(claim):.6g}"
         if holds
-        else f"cannot confirm delta = {float(claim):.6g} over {where} (sound bound {result.upper})",
+        else f"cannot confirm delta = {float(claim):.6g} over {where} (sound bound {upper})",
     )
     return claim
 
@@ -1414,6 +1477,7 @@ def _check_theorem(
     """Definition 1 and Theorem 2 in exact rationals; iota, mu_max, alpha_max and c are
     rebuilt here and the certificate's must be the rebuilt ones. Returns the rebuilt c."""
     s = model.problem.safety
+    shown: list[tuple] = []  # (condition, value, margin) rebuilt: compared after the proofs
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
     beta, mu = ck.constant("beta"), ck.constant("mu")
     wbar, cbar = ck.constant("wbar"), ck.constant("cbar")
@@ -1428,22 +1492,29 @@ def _check_theorem(
         scale = Fraction(1) if dyn.kind == "rdot" else _SQRT2_UPPER
         u0 = scale * (bounds.a0 + bounds.a2 * bounds.delta)
         u1 = scale * bounds.a1 / _sqrt_lower(rho)
-    needed = u0 + u1 * _sqrt_upper(beta)
+    # wbar is the bound u0 + u1 sqrt(beta) itself (exact when beta is a rational square)
+    low, high = u0 + u1 * _sqrt_lower(beta), u0 + u1 * _sqrt_upper(beta)
     ck.require(
         "wbar",
-        wbar >= needed,
-        f"wbar = {float(wbar):.6g} >= u0 + u1 sqrt(beta) = {float(needed):.6g}",
+        low <= wbar <= high,
+        f"wbar = {float(wbar):.6g} = u0 + u1 sqrt(beta) = {float(high):.6g}, rebuilt from the "
+        "confirmed bounds"
+        if low <= wbar <= high
+        else f"wbar = {float(wbar):.6g} is not u0 + u1 sqrt(beta) = {float(high):.6g} rebuilt "
+        "from the bounds" + (" (it is below: not a bound of ||w||)" if wbar < low else ""),
         "constants[wbar]",
     )
     iota = gamma * wbar * wbar
     _same(ck, "iota", iota, "gamma wbar^2")
+    small_gain = math.sqrt(float(gamma) / float(lam)) * float(u1)
+    ck.derived += [float(iota / lam), small_gain, float(u0), float(u1)]
     ck.require(
         "beta_fixed_point",
         beta * lam > iota,
         f"beta = {float(beta):.6g} > iota/lambda = {float(iota / lam):.6g}",
         "constants[beta]",
     )
-    claims.compare_condition(ck, "beta_fixed_point", beta, beta - iota / lam)
+    shown.append(("beta_fixed_point", beta, beta - iota / lam))
     mu_max = 4 * rho * (lam - alpha) / eps
     gain = lam - alpha - eps * mu / (4 * rho)
     ck.require(
@@ -1453,7 +1524,7 @@ def _check_theorem(
         f": lambda - alpha - eps mu/(4 rho) = {float(gain):.6g} >= 0",
         "constants[mu]",
     )
-    claims.compare_condition(ck, "gain_condition", lam, gain)
+    shown.append(("gain_condition", lam, gain))
     if ck.cert.constant("alpha_max") is not None:
         _same(ck, "alpha_max", lam - eps * mu / (4 * rho), "lambda - eps mu / (4 rho)")
     c = iota / mu
@@ -1465,16 +1536,24 @@ def _check_theorem(
         "region_closure", c <= cbar, f"c = {float(c):.6g} <= cbar = {float(cbar):.6g}",
         "constants[cbar]",
     )  # fmt: skip
-    claims.compare_condition(ck, "region_closure", c, cbar - c)
+    shown.append(("region_closure", c, cbar - c))
     for key, value in (("bound_delta", bounds.delta), ("bound_A0", bounds.a0)):
-        claims.compare_condition(ck, key, value, None)
-    claims.compare_condition(ck, "bound_A1", bounds.a1, None)
-    claims.compare_condition(ck, "bound_A2", bounds.a2, None)
+        shown.append((key, value, None))
+    shown.append(("bound_A1", bounds.a1, None))
+    shown.append(("bound_A2", bounds.a2, None))
     separation = ck.optional("issf_separation")
-    claims.compare_condition(ck, "issf", separation, separation)
+    shown.append(("issf", separation, separation))
     if ck.cert.condition("beta_within_cap") is not None:
         cap = ck.constant("beta_cap")
-        claims.compare_condition(ck, "beta_within_cap", beta, cap - beta)
+        ck.require(
+            "beta_within_cap",
+            0 < cap and beta <= cap,
+            f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact)",
+            "constants[beta_cap]",
+        )
+        shown.append(("beta_within_cap", beta, cap - beta))
+    for key, value, margin in shown:
+        claims.compare_condition(ck, key, value, margin)
     return c
 
 
@@ -1504,17 +1583,18 @@ def _sqrt_lower(value: Fraction) -> Fraction:
 
 # ------------------------------------------------------------------------ start, domain
 def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat) -> None:
-    from romsynth.bounds import Box, inf, sup
     from romsynth.safety import problem_filter
+    from romsynth.verify.enclose import enclosing_interval, inf, sup
 
     p = model.problem
     if p.start.point is None:
         ck.require("start_in_W", False, "start boxes are not verified by this version")
     x0 = dict(zip(p.fom.states, p.start.point, strict=True))
-    y0 = [float(e.subs(x0)) for e in p.rom.state_projection]
+    y0 = [enclosing_interval(e.subs(x0)) for e in p.rom.state_projection]
     ws = p.certificate.workspace
     inside = all(
-        float(lo) <= v <= float(hi) for v, lo, hi in zip(y0, ws.lower, ws.upper, strict=True)
+        enclosing_interval(lo)[1] <= a and b <= enclosing_interval(hi)[0]
+        for (a, b), lo, hi in zip(y0, ws.lower, ws.upper, strict=True)
     )
     rom_filter = problem_filter(p)
     r0 = dict(zip(p.interface.reference, rom_filter.kappa, strict=True))
@@ -1526,16 +1606,16 @@ def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat
         ]
     )
     V0 = (z0.T * P_sym * z0)[0, 0]
-    box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
-    v_up = sup(V0, box, time_limit=4.0).rigorous
-    h_low = inf(rom_filter.h, box, time_limit=4.0).rigorous
+    box = dict(zip(p.rom.states, y0, strict=True))
+    v_up = sup(V0, box, time_limit=4.0).upper
+    h_low = inf(rom_filter.h, box, time_limit=4.0).lower
     if ck.cert.route == "sos":
         V0 = (
             _cert_polynomial(ck, dyn.symbols)
             .as_expr()
             .subs(dict(zip(dyn.symbols, z0, strict=True)), simultaneous=True)
         )
-        v_up = sup(V0, box, time_limit=4.0).rigorous
+        v_up = sup(V0, box, time_limit=4.0).upper
     if v_up is None or h_low is None:
         ck.require("start_in_W", False, "V(x0) or h(pi(x0)) could not be enclosed")
     beta, mu, c = ck.constant("beta"), ck.constant("mu"), ck.constant("c")
@@ -1544,7 +1624,7 @@ def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat
     ck.record(
         "start_in_W",
         ok,
-        f"pi(x0) in Y: {inside}; V(x0) <= {v_up:.6g} (beta = {float(beta):.6g}); "
+        f"pi(x0) in Y: {inside}; V(x0) <= {float(v_up):.6g} (beta = {float(beta):.6g}); "
         f"B(x0) + c >= {float(margin):.6g}",
     )
 
@@ -1555,6 +1635,9 @@ def _check_domain(ck: _Checker, dyn: _Dynamics, P: fmpq_mat) -> None:
         return
     Pinv = P.inv()
     beta = _fq(ck.constant("beta"))
+    cap = ck.optional("beta_cap")
+    if cap is not None:  # the half-widths of the box around {z'Pz <= beta_cap} (prose)
+        ck.derived += [math.sqrt(float(cap) * float(Pinv[i, i])) for i in range(P.nrows())]
     worst = []
     for i, bound in enumerate(dyn.bounds):
         if bound is None:

@@ -17,6 +17,8 @@ Three classes of claim that the proofs in ``checker`` do not cover by themselves
 
 from __future__ import annotations
 
+import math
+import re
 from fractions import Fraction
 
 from romsynth import explain
@@ -30,6 +32,7 @@ __all__ = [
     "check_labels",
     "check_sentences",
     "compare_condition",
+    "check_prose",
 ]
 
 #: Constants verify re-establishes (any other name in a certified certificate fails).
@@ -348,6 +351,16 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
             "declared_gains", False, "the certificate has a sigma the problem does not declare",
             "constants[sigma]",
         )  # fmt: skip
+    delta = cert.condition("bound_delta")
+    if delta is not None and delta.label != ("symbolic" if d_is_zero else "interval"):
+        ck.require(
+            "labels",
+            False,
+            f"bound_delta claims the label '{delta.label}'; "
+            + ("d = 0 is proved symbolically" if d_is_zero else "d is not zero: delta is an "
+               "interval bound"),
+            "conditions[bound_delta].label",
+        )  # fmt: skip
     ck.require(
         "sigma_allowed",
         s.sigma is not None or d_is_zero,
@@ -404,3 +417,79 @@ def check_sentences(ck, problem, undercut, c: Fraction) -> None:
             else f"the {name} differs from the one rebuilt from the exact values: {mine!r}",
             name,
         )
+
+
+#: Numbers the prose may quote as documented constants of the method (the fixed point's
+#: headroom 1.05, the rational sqrt(2) bound), beside the numbers verify checked.
+PROSE_CONSTANTS = (1.05, 1.414214)
+
+_TOKEN = re.compile(r"(?<![\w.^/])-?\d+(?:/\d+|(?:\.\d+)?(?:e[+-]?\d+)?)(?![\w.]*\w)")
+
+
+def _numbers(node, out: list[float]) -> None:
+    if isinstance(node, dict):
+        for value in node.values():
+            _numbers(value, out)
+    elif isinstance(node, list | tuple):
+        for value in node:
+            _numbers(value, out)
+    elif isinstance(node, bool):
+        return
+    elif isinstance(node, int | float):
+        out.append(float(node))
+    elif isinstance(node, str) and _RATIONAL.match(node):
+        out.append(float(Fraction(node)))
+
+
+_RATIONAL = re.compile(r"^-?[0-9]+(/[0-9]+)?$")
+
+
+def _quoted(token: str, pool: list[float]) -> bool:
+    """The token is one of the pool's numbers rounded to the token's digits (a p/q exactly)."""
+    if "/" in token:
+        t = float(Fraction(token))
+        return any(abs(t - v) <= 1e-12 * abs(t) for v in pool)
+    t = float(token)
+    if t == 0:
+        return any(v == 0 for v in pool)
+    mantissa = token.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
+    unit = 10 ** (math.floor(math.log10(abs(t))) - max(len(mantissa), 1) + 1)
+    return any(abs(abs(t) - abs(v)) <= 0.51 * unit for v in pool)
+
+
+def check_prose(ck, derived: list[float]) -> None:
+    """Every number quoted in a condition's detail or a constant's how-text is a number
+    verify checked (to the digits shown), a value it derived from them, or a documented
+    constant. Small integers (0 to 9) without a decimal point are words, not claims."""
+    cert = ck.cert
+    pool: list[float] = list(derived) + list(PROSE_CONSTANTS)
+    _numbers(
+        {
+            "constants": [(q.value, q.exact, q.lower, q.ratio) for q in cert.constants],
+            "conditions": [(c.value, c.margin, c.exact) for c in cert.conditions],
+            "matrices": cert.matrices,
+        },
+        pool,
+    )
+    boxed = ck.cert.condition("bound_delta")
+    if boxed is not None and "box_bound" in boxed.exact and ck.cert.constant("delta"):
+        delta = ck.cert.constant("delta").value or 0.0
+        if delta:  # the box comparison (advisory) quotes its ratio to delta
+            pool.append(float(Fraction(boxed.exact["box_bound"])) / delta)
+    texts = [(f"conditions[{c.key}].detail", c.detail) for c in cert.conditions]
+    texts += [(f"constants[{q.name}].how", q.how) for q in cert.constants]
+    for path, text in texts:
+        for token in _TOKEN.findall(text):
+            word = token.lstrip("-").isdigit() and abs(int(token)) < 10
+            if not word and not _quoted(token, pool):
+                ck.require(
+                    "prose_numbers",
+                    False,
+                    f"{path} quotes {token}, which is no number verify checked: {text[:120]!r}",
+                    path,
+                )
+    ck.record(
+        "prose_numbers",
+        True,
+        "every number quoted in a detail or how-text is a checked number to its digits",
+    )

@@ -368,10 +368,8 @@ class _Emitter:
         known = self.names.get(node)
         if known is not None:
             return known
-        if not node.free_symbols:
-            name = self.const(_constant(node))
-        else:
-            name = self._emit_node(node)
+        constant = not node.free_symbols
+        name = self.const(_constant(node)) if constant else self._emit_node(node)
         self.names[node] = name
         return name
 
@@ -595,20 +593,27 @@ class _Forms:
             self.slopes.append((program, pairs))
 
     def balls(self, inputs: Sequence[arb], centre: Sequence[arb] | None = None) -> list[arb]:
+        """The enclosure of every entry over the box; ``self.expansions`` keeps, per form,
+        ``(values, at_centre, slopes)`` (None without a centre) for :class:`_Spectral`."""
         out: list[arb] | None = None
+        self.expansions = []
         for program, (slope, pairs) in zip(self.programs, self.slopes, strict=True):
             values = program(inputs)
+            expansion = None
             if slope is not None and centre is not None:
                 at_centre = program(centre)
+                slopes = {}
                 mean = {i: at_centre[i] for i, _ in pairs}
                 for (i, j), d in zip(pairs, slope(inputs), strict=True):
+                    slopes[i, j] = d
                     mean[i] = mean[i] + d * (inputs[j] - centre[j])
                 for i, m in mean.items():
                     values[i] = _meet(values[i], m)
-            if out is None:
-                out = values
-            else:
-                out = [_meet(a, b) for a, b in zip(out, values, strict=True)]
+                expansion = (list(values), at_centre, slopes)
+            self.expansions.append(expansion)
+            if out is not None:
+                values = [_meet(a, b) for a, b in zip(out, values, strict=True)]
+            out = values
         return out
 
 
@@ -720,6 +725,39 @@ class _Spectral:
             return frob
         return min(_upper(arb(t2).sqrt() + delta), frob)
 
+    def linearised(self, values, at_centre, slopes, deviations, vertices) -> fmpq | None:
+        """First-order bound: entry_i in C_i + sum_j D_ij s_j + [-e_i, e_i] (C, D exact
+        midpoints of f(c) and of the slope enclosures, s = x - c, e_i collecting the radii),
+        so ||M|| <= max over the box vertices of ||C + sum_j D_j s_j||_2 + ||e||_2: the norm
+        of an affine function of s is convex, so its maximum over the box (or its image
+        under z = L'^{-1} v) is at a vertex. An entry without slopes uses its enclosure."""
+        rows, cols = self.shape
+        n = rows * cols
+        C, terms, err = [], [], arb(0)
+        for i in range(n):
+            row_slopes = {j: d for (k, j), d in slopes.items() if k == i}
+            base = at_centre[i] if row_slopes else values[i]
+            if not base.is_finite() or not all(d.is_finite() for d in row_slopes.values()):
+                return None
+            C.append(_exact(base.mid()))
+            terms.append([(j, _exact(d.mid())) for j, d in row_slopes.items()])
+            e = base.rad()
+            for j, d in row_slopes.items():
+                e += d.rad() * deviations[j].abs_upper()
+            err += e * e
+        worst = None
+        for s in vertices:
+            entries = [C[i] + sum((dm * s[j] for j, dm in terms[i]), fmpq(0)) for i in range(n)]
+            A = fmpq_mat(rows, cols, entries)
+            gram = A.transpose() * A if cols <= rows else A * A.transpose()
+            t2 = _gram_bound(gram, _largest_eigenvalue(gram))
+            if t2 is None:
+                return None
+            worst = t2 if worst is None or t2 > worst else worst
+        if worst is None:
+            return None
+        return _upper(arb(worst).sqrt() + err.sqrt())
+
     def point(self, balls: list[arb]) -> float | None:
         if not all(b.is_finite() for b in balls):
             return None
@@ -819,10 +857,7 @@ class _Search:
 
     # -- balls -------------------------------------------------------------------
     def inputs(self, lo: Sequence[fmpq], hi: Sequence[fmpq]) -> list[arb]:
-        balls = [
-            arb(a) if a == b else _hull(arb(a), arb(b))
-            for a, b in zip(lo, hi, strict=True)
-        ]
+        balls = [arb(a) if a == b else _hull(arb(a), arb(b)) for a, b in zip(lo, hi, strict=True)]
         if self.ell:
             balls = balls[: self.nbox] + self.ell.z_balls(balls[self.nbox :])
         return balls
@@ -886,7 +921,35 @@ class _Search:
         centre = None
         if any(a != b for a, b in zip(lo, hi, strict=True)):
             centre = self.inputs(*([[(a + b) / 2 for a, b in zip(lo, hi, strict=True)]] * 2))
-        return self.objective.upper(self.forms.balls(balls, centre)), flags
+        upper = self.objective.upper(self.forms.balls(balls, centre))
+        if centre is not None and isinstance(self.objective, _Spectral):
+            deviations = [b - c for b, c in zip(balls, centre, strict=True)]
+            for expansion in self.forms.expansions:
+                if expansion is None:
+                    continue
+                linear = self.objective.linearised(*expansion, deviations, self.vertices(lo, hi))
+                if linear is not None and (upper is None or linear < upper):
+                    upper = linear
+        return upper, flags
+
+    def vertices(self, lo, hi) -> list[list[fmpq]]:
+        """x - c at the vertices of the box (through z = L'^{-1} v for ellipsoid variables)."""
+        half = [(b - a) / 2 for a, b in zip(lo, hi, strict=True)]
+        dims = [k for k, h in enumerate(half) if h != 0]
+        out = []
+        for signs in range(2 ** len(dims)):
+            s = [fmpq(0)] * len(half)
+            for bit, k in enumerate(dims):
+                s[k] = half[k] if signs >> bit & 1 else -half[k]
+            if self.ell:
+                v = s[self.nbox :]
+                z = [
+                    sum((c * vi for c, vi in zip(row, v, strict=True)), fmpq(0))
+                    for row in self.ell.map
+                ]
+                s = s[: self.nbox] + z
+            out.append(s)
+        return out
 
     def split_dim(self, lo, hi) -> int | None:
         best, dim = fmpq(0), None
@@ -926,8 +989,10 @@ class _Search:
                     break
                 key, _, upper, lo, hi, flags = heap[0]
                 top = max(math.inf if upper is None else float(upper), final_top)
-                if self.target is not None and self.best is not None and (
-                    _fq(Fraction(self.best)) > self.target
+                if (
+                    self.target is not None
+                    and self.best is not None
+                    and (_fq(Fraction(self.best)) > self.target)
                 ):
                     reason = "violated: a sampled value exceeds the target"
                     break
@@ -1050,12 +1115,8 @@ def inf(
     """A sound rational lower bound of inf f over the set (``target``: confirm inf >= it)."""
     forms = [[sp.sympify(expr)]] + [[sp.sympify(a)] for a in alternatives]
     neg_target = None if target is None else -_fraction(target)
-    opts = _options(
-        region, ellipsoid, max_boxes, rel_tol, abs_tol, neg_target, time_limit, seed
-    )
-    upper, best, witness, boxes, converged, reason, empty = _search(
-        forms, _Scalar(-1), box, **opts
-    )
+    opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, neg_target, time_limit, seed)
+    upper, best, witness, boxes, converged, reason, empty = _search(forms, _Scalar(-1), box, **opts)
     return LowerBound(
         None if upper is None else -upper,
         None if best is None else -best,
