@@ -978,13 +978,16 @@ def _gram_poly(ck: _Checker, record: dict, variables, name: str) -> tuple[sp.Pol
         and all(isinstance(e, int) and 0 <= e <= 64 for m in basis for e in m)
         and all(isinstance(row, list) and len(row) == len(basis) for row in rows)
     )
-    ck.require(f"gram_{name}", ok, f"the Gram certificate of {name} is well formed")
+    where = f"matrices.sos.{name}".replace("sos.s_", "sos.multipliers.")
+    ck.require(f"gram_{name}", ok, f"the Gram certificate of {name} is well formed", where)
     G = [[_parse_fraction(v, f"{name} Gram") for v in row] for row in rows]
     symmetric = all(G[i][j] == G[j][i] for i in range(len(G)) for j in range(len(G)))
-    ck.require(f"gram_{name}", symmetric, f"the Gram matrix of {name} is symmetric")
+    ck.require(
+        f"gram_{name}", symmetric, f"the Gram matrix of {name} is symmetric", f"{where}.exact"
+    )
     G_exact = _flint(sp.Matrix(G).applyfunc(_rational_any))
     margin = _parse_fraction(record.get("margin", "0"), f"{name} Gram margin")
-    path = f"matrices.sos.{name}.margin".replace("sos.s_", "sos.multipliers.")
+    path = f"{where}.margin"
     ck.require(
         f"gram_{name}",
         margin >= 0 and _psd_exact(G_exact - _identity(len(G)) * _fq(margin)),
@@ -1289,8 +1292,7 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
         f"inf over Y_cbar of max(||L_g h||^2, -b) >= {shown} > 0: Y_cbar misses "
         "{a = 0, b >= 0}, so a . kappa > b strictly there"
         if ok
-        else "could not prove Y_cbar clear of {a = 0, b >= 0} "
-        f"(rigorous inf {shown})",
+        else f"could not prove Y_cbar clear of {{a = 0, b >= 0}} (rigorous inf {shown})",
     )
     return _Claims(delta, a0, a1, a2)
 
@@ -1385,9 +1387,7 @@ def _confirm_delta_on_z(ck, model, box, region, budget, sup_norm, dyn, rom_filte
         )
     alternatives = {"alternatives": forms[1:]} if len(forms) > 1 else {}
     if not forms[0].free_symbols & set(z):  # the other states enter only through y
-        result = sup_norm(
-            forms[0], box, region=region, target=claim, **alternatives, **budget
-        )
+        result = sup_norm(forms[0], box, region=region, target=claim, **alternatives, **budget)
         where = "Y_cbar (d(Phi(y, z, kappa(y))) does not depend on z)"
     else:
         cap = ck.optional("beta_cap")
@@ -1471,9 +1471,7 @@ def _claimed_bounds(ck: _Checker) -> _Claims:
     return _Claims(claim("delta"), claim("A0"), claim("A1"), claim("A2"))
 
 
-def _check_theorem(
-    ck: _Checker, model: SymbolicModel, dyn: _Dynamics, bounds: _Claims
-) -> Fraction:
+def _check_theorem(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, bounds: _Claims) -> Fraction:
     """Definition 1 and Theorem 2 in exact rationals; iota, mu_max, alpha_max and c are
     rebuilt here and the certificate's must be the rebuilt ones. Returns the rebuilt c."""
     s = model.problem.safety
@@ -1514,7 +1512,7 @@ def _check_theorem(
         f"beta = {float(beta):.6g} > iota/lambda = {float(iota / lam):.6g}",
         "constants[beta]",
     )
-    shown.append(("beta_fixed_point", beta, beta - iota / lam))
+    shown.append(("beta_fixed_point", beta, beta - iota / lam, "beta; margin beta - iota/lambda"))
     mu_max = 4 * rho * (lam - alpha) / eps
     gain = lam - alpha - eps * mu / (4 * rho)
     ck.require(
@@ -1524,7 +1522,7 @@ def _check_theorem(
         f": lambda - alpha - eps mu/(4 rho) = {float(gain):.6g} >= 0",
         "constants[mu]",
     )
-    shown.append(("gain_condition", lam, gain))
+    shown.append(("gain_condition", lam, gain, "lambda; lambda - alpha - eps mu/(4 rho)"))
     if ck.cert.constant("alpha_max") is not None:
         _same(ck, "alpha_max", lam - eps * mu / (4 * rho), "lambda - eps mu / (4 rho)")
     c = iota / mu
@@ -1536,7 +1534,7 @@ def _check_theorem(
         "region_closure", c <= cbar, f"c = {float(c):.6g} <= cbar = {float(cbar):.6g}",
         "constants[cbar]",
     )  # fmt: skip
-    shown.append(("region_closure", c, cbar - c))
+    shown.append(("region_closure", c, cbar - c, "c; margin cbar - c"))
     for key, value in (("bound_delta", bounds.delta), ("bound_A0", bounds.a0)):
         shown.append((key, value, None))
     shown.append(("bound_A1", bounds.a1, None))
@@ -1552,8 +1550,8 @@ def _check_theorem(
             "constants[beta_cap]",
         )
         shown.append(("beta_within_cap", beta, cap - beta))
-    for key, value, margin in shown:
-        claims.compare_condition(ck, key, value, margin)
+    for key, value, margin, *formula in shown:
+        claims.compare_condition(ck, key, value, margin, *formula)
     return c
 
 
@@ -1627,6 +1625,36 @@ def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat
         f"pi(x0) in Y: {inside}; V(x0) <= {float(v_up):.6g} (beta = {float(beta):.6g}); "
         f"B(x0) + c >= {float(margin):.6g}",
     )
+    _check_start_record(ck, Fraction(h_low), Fraction(v_up))
+
+
+#: The start's enclosures shown must agree with verify's own to this relative tolerance
+#: (both are rigorous enclosures of one number at one point; they differ by rounding).
+START_REL_TOL = Fraction(1, 10**9)
+
+
+def _check_start_record(ck: _Checker, h_low: Fraction, v_up: Fraction) -> None:
+    """The start's numbers shown are verify's: h(pi(x0)) and V(x0) to START_REL_TOL, and
+    B(x0) + c and the margin exactly the formula of those two."""
+    condition = ck.cert.condition("start_in_W")
+    if condition is None or "h0_lower" not in condition.exact:
+        ck.require("start_in_W", False, "the certificate does not show h(pi(x0)) and V(x0)",
+                   "conditions[start_in_W].exact")  # fmt: skip
+    shown = {k: _parse_fraction(condition.exact.get(k), k) for k in ("h0_lower", "V0_upper")}
+    for name, mine in (("h0_lower", h_low), ("V0_upper", v_up)):
+        close = abs(shown[name] - mine) <= START_REL_TOL * (1 + abs(mine))
+        ck.require(
+            f"start_{name}",
+            close,
+            f"{name} = {float(shown[name]):.9g} is verify's own enclosure {float(mine):.9g}"
+            if close
+            else f"{name} = {float(shown[name]):.9g} shown, but verify encloses it at "
+            f"{float(mine):.9g} (h(pi(x0)); V(x0) = z0' P z0 with the certificate's P)",
+            f"conditions[start_in_W].exact.{name}",
+        )
+    beta, mu, c = ck.constant("beta"), ck.constant("mu"), ck.constant("c")
+    value = shown["h0_lower"] - shown["V0_upper"] / mu + c
+    claims.compare_condition(ck, "start_in_W", value, min(value, beta - shown["V0_upper"]))
 
 
 def _check_domain(ck: _Checker, dyn: _Dynamics, P: fmpq_mat) -> None:

@@ -379,8 +379,11 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
     return values
 
 
-def compare_condition(ck, key: str, value: Fraction | None, margin: Fraction | None) -> None:
-    """The condition's exact value and margin are the ones verify rebuilt."""
+def compare_condition(
+    ck, key: str, value: Fraction | None, margin: Fraction | None, formula: str = ""
+) -> None:
+    """The condition's exact value and margin are the ones verify rebuilt (``formula``
+    names what they are made of, for the message)."""
     condition = ck.cert.condition(key)
     if condition is None:
         return
@@ -392,10 +395,16 @@ def compare_condition(ck, key: str, value: Fraction | None, margin: Fraction | N
             ck.require(
                 f"{key}_{name}",
                 False,
-                f"the {name} of '{key}' is {condition.exact.get(name)}; rebuilt from the "
-                f"exact values it is {rebuilt} ({float(rebuilt):.6g})",
+                f"the {name} of '{key}' is {_short(condition.exact.get(name))}; rebuilt from the "
+                f"exact values{f' ({formula})' if formula else ''} it is {_short(rebuilt)} "
+                f"({float(rebuilt):.6g})",
                 f"conditions[{key}].{name}",
             )
+
+
+def _short(value) -> str:
+    text = str(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def check_sentences(ck, problem, undercut, c: Fraction) -> None:
