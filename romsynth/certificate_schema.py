@@ -178,7 +178,13 @@ class ConditionExact(_Model):
     beta: Rational = _optional()
     beta_cap: Rational = _optional()
     delta: Rational = _optional()
-    box_bound: Rational = _optional()
+    box_bound: Rational = Field(
+        default=None,
+        json_schema_extra={
+            "advisory": "a comparison figure: delta bounded over the bounding box of the "
+            "ellipsoid, never used in a conclusion (the ellipsoid bound is)"
+        },
+    )
     tau: Rational = _optional(description="local route: the S-procedure multiplier")
     L: Rational = _optional(description="local route: the sector bound")
     L_w: Rational = _optional(description="local route: the sector bound in w")

@@ -152,7 +152,8 @@ def test_rejects_a_lowered_bound(written, tmp_path) -> None:
     def edit(data):
         _set_constant(data, "A2", _constant(data, "A2") * Fraction(1, 10))
 
-    _rejects(*_tamper(written, tmp_path, "current_drift", edit), "bound_A2")
+    # wbar is rebuilt from A2 (and A2 is re-bounded): either refuses the lowered claim
+    _rejects(*_tamper(written, tmp_path, "current_drift", edit), "bound_A2", "wbar")
 
 
 def test_rejects_a_lowered_c(written, tmp_path) -> None:

@@ -877,6 +877,19 @@ def _margin_is_the_margin(
         claims.compare_condition(ck, key, ck.constant(value), None)
 
 
+def _require_positive_definite(ck: _Checker, P: fmpq_mat) -> None:
+    """V = z'Pz >= 0 with Omega_beta bounded (Definition 1): P > 0, exactly (Sylvester)."""
+    ok, index = _positive_definite(P)
+    ck.require(
+        "P_positive_definite",
+        ok,
+        "P is symmetric positive definite (exact leading minors)"
+        if ok
+        else f"P is not positive definite: leading minor {index} is not positive",
+        "matrices.P.exact",
+    )
+
+
 def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
     P_sym = _cert_matrix(ck, "P")
     ck.require(
@@ -885,6 +898,7 @@ def _check_lmis(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> fmpq_mat:
         f"P is a symmetric {P_sym.shape[0]}x{P_sym.shape[1]} rational matrix",
     )
     P = _flint(P_sym)
+    _require_positive_definite(ck, P)
     A, C = _flint(dyn.A), _flint(dyn.C)
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
     top = A.transpose() * P + P * A + P * _fq(lam)
@@ -1042,6 +1056,7 @@ def _check_sos(ck: _Checker, dyn: _Dynamics) -> fmpq_mat:
     C = _flint(dyn.C)
     m1 = ck.margin("lyap1")
     P = _flint(P_sym)
+    _require_positive_definite(ck, P)
     _margin_is_the_margin(ck, "lyap1", P - C.transpose() * C * _fq(rho), m1)
     ok_m, _ = _positive_definite(P - C.transpose() * C * _fq(rho) - _identity(n) * _fq(m1))
     ck.require(
@@ -1275,24 +1290,30 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
     separations = [
         sp.Max(s_, -b_) for s_, b_ in zip(rom_filter.s_forms, rom_filter.b_forms, strict=True)
     ]
+    claim = ck.constant("issf_separation")  # a sound lower bound of the infimum, > 0
     separation = inf(
         separations[0],
         box,
         region=region,
         time_limit=VERIFY_TIME,
         max_boxes=20_000,  # the shared bounder's default: re-bounds are never coarser
-        rel_tol=0.5,
+        rel_tol=1e-3,
+        target=claim,
         **forms(separations),
     )
-    ok = separation.lower is not None and separation.lower > 0
-    shown = None if separation.lower is None else float(separation.lower)
+    lower = separation.lower
+    ok = claim > 0 and lower is not None and lower >= claim
+    shown = None if lower is None else float(lower)
     ck.require(
         "issf",
         ok,
-        f"inf over Y_cbar of max(||L_g h||^2, -b) >= {shown} > 0: Y_cbar misses "
-        "{a = 0, b >= 0}, so a . kappa > b strictly there"
+        f"inf over Y_cbar of max(||L_g h||^2, -b) >= {shown} >= claimed {float(claim):.6g} > 0"
+        ": Y_cbar misses {a = 0, b >= 0}, so a . kappa > b strictly there"
         if ok
-        else f"could not prove Y_cbar clear of {{a = 0, b >= 0}} (rigorous inf {shown})",
+        else f"cannot confirm the claimed ISSf separation {float(claim):.6g} > 0 (verify's "
+        f"rigorous lower bound of the infimum over Y_cbar: {shown}; sampled "
+        f"{separation.sampled})",
+        "constants[issf_separation]",
     )
     return _Claims(delta, a0, a1, a2)
 

@@ -326,6 +326,420 @@ _STRICT_HELPERS = dict(_HELPERS, _sqrt=_sqrt_strict, _rpow=_pow_rational_strict)
 _NONSMOOTH = (sp.Abs, sp.Max, sp.Min, sp.sign, sp.Heaviside, sp.atan2)
 
 
+def _meet(a: arb, b: arb) -> arb:
+    """The intersection of two enclosures of the same value (a non-finite one is ignored)."""
+    if not b.is_finite():
+        return a
+    if not a.is_finite():
+        return b
+    try:
+        return a.intersection(b)
+    except ValueError as exc:  # both enclose the same value: disjoint is a contradiction
+        raise ValueError(
+            "two enclosures of the same value are disjoint: alternative forms are provably "
+            "different"
+        ) from exc
+
+
+# ------------------------------------------------------------------- affine forms
+# A first-order affine form over a box: the box is x_j = m_j + h_j t_j with t in [-1, 1]^n
+# (m, h exact rationals); a quantity q is represented by balls C, A_1, ..., A_n with
+#
+#     q(x(t)) in C + sum_j A_j t_j   for every t in [-1, 1]^n   (ball arithmetic at t),
+#
+# i.e. at each point the value is c + sum_j a_j t_j for SOME members c of C and a_j of A_j
+# (which may depend on t): every linearisation error and rounding error is folded into
+# the radius of C. Besides the form each node carries ``b``, a ball enclosing q over the
+# whole box, computed by plain ball arithmetic (the range of the form is intersected with it
+# before every nonlinear operation, and at the outputs).
+#
+# Operations (all sound pointwise, by the membership rule of ball arithmetic):
+#   sum:      C + C', A_j + A'_j.
+#   product:  (C + L)(C' + L') = C C' + sum_j (C A'_j + C' A_j) t_j + L L', with
+#             L L' in sum_j A_j A'_j [0, 1] + [-1, 1] (sum_{j != k} |A_j| |A'_k|)
+#             (t_j^2 in [0, 1], |t_j t_k| <= 1), added to the centre.
+#   phi(q) for smooth phi (Taylor's theorem with the Lagrange remainder, expansion point
+#             x0 = the exact midpoint of X, X = the intersection of b and the range of the
+#             form, which contains every value of q on the box):
+#             phi(q) = phi(x0) + phi'(x0) (q - x0) + phi''(xi)/2 (q - x0)^2, xi in X, so
+#             C_out = phi(x0) + phi'(x0) (C - x0) + phi''(X)/2 [0, rho^2] (rho = rad X),
+#             A_out_j = phi'(x0) A_j. Used only where phi is twice continuously
+#             differentiable on all of X (checked: X inside the open domain, a finite
+#             phi''(X)); otherwise, and for Abs/Max/Min/sign/Heaviside/atan2 away from a
+#             smooth piece, the result is the constant form C = phi(X) (A = 0).
+# The inputs are exact: C = m_j, A_j = h_j (ellipsoid variables z = L'^{-1} v are the
+# corresponding exact linear combinations of the forms of v).
+
+
+class _AF:
+    """A node of the affine evaluator (see the section comment): ``c + sum a_j t_j``
+    pointwise, ``a`` a tuple of balls (None: no linear part), ``b`` a ball range."""
+
+    __slots__ = ("a", "b", "c")
+
+    def __init__(self, c: arb, a: tuple[arb, ...] | None, b: arb):
+        self.c = c
+        self.a = a
+        self.b = b
+
+    # -- ranges ------------------------------------------------------------------
+    def span(self) -> arb:
+        """The range of the form alone: C + [-1, 1] sum_j |A_j|."""
+        if self.a is None:
+            return self.c
+        r = arb(0)
+        for aj in self.a:
+            r += aj.abs_upper()
+        return self.c + arb(0, r.upper())
+
+    def enclosure(self) -> arb:
+        """A ball containing every value of the quantity on the box."""
+        return _meet(self.b, self.span())
+
+    # -- arithmetic --------------------------------------------------------------
+    def __add__(self, o):
+        if type(o) is _AF:
+            if self.a is None:
+                a = o.a
+            elif o.a is None:
+                a = self.a
+            else:
+                a = tuple(p + q for p, q in zip(self.a, o.a))
+            return _AF(self.c + o.c, a, self.b + o.b)
+        return _AF(self.c + o, self.a, self.b + o)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return _AF(-self.c, None if self.a is None else tuple(-p for p in self.a), -self.b)
+
+    def __sub__(self, o):
+        return self + (-o)
+
+    def __rsub__(self, o):
+        return (-self) + o
+
+    def _scale(self, k):
+        return _AF(self.c * k, None if self.a is None else tuple(p * k for p in self.a), self.b * k)
+
+    def __mul__(self, o):
+        if type(o) is not _AF:
+            return self._scale(o)
+        if self.a is None:
+            return o._scale_node(self)
+        if o.a is None:
+            return self._scale_node(o)
+        c, d = self.c, o.c
+        a = tuple(c * q + d * p for p, q in zip(self.a, o.a))
+        diag = arb(0)
+        su = arb(0)
+        sv = arb(0)
+        cross = arb(0)
+        for p, q in zip(self.a, o.a):
+            diag += p * q
+            pu, qu = p.abs_upper(), q.abs_upper()
+            su += pu
+            sv += qu
+            cross += pu * qu
+        off = (su * sv - cross).upper()  # >= sum_{j != k} |A_j| |A'_k|
+        centre = c * d + diag * _UNIT + arb(0, off)
+        return _AF(centre, a, self.b * o.b)
+
+    __rmul__ = __mul__
+
+    def _scale_node(self, k: _AF) -> _AF:
+        """self * k for k a node without linear part (k.c encloses its value pointwise)."""
+        out = self._scale(k.c)
+        out.b = self.b * k.b
+        return out
+
+    def __truediv__(self, o):
+        if type(o) is not _AF:
+            return self._scale(1 / o)
+        return self * _a_ipow(o, -1)
+
+    def __rtruediv__(self, o):
+        return _a_ipow(self, -1)._scale(o)
+
+    # -- elementary functions (the names the compiler emits as methods) -----------
+    def exp(self):
+        return _a_smooth(self, "exp")
+
+    def sin(self):
+        return _a_smooth(self, "sin")
+
+    def cos(self):
+        return _a_smooth(self, "cos")
+
+    def tan(self):
+        return _a_smooth(self, "tan")
+
+    def atan(self):
+        return _a_smooth(self, "atan")
+
+    def asin(self):
+        return _a_smooth(self, "asin")
+
+    def acos(self):
+        return _a_smooth(self, "acos")
+
+    def sinh(self):
+        return _a_smooth(self, "sinh")
+
+    def cosh(self):
+        return _a_smooth(self, "cosh")
+
+    def tanh(self):
+        return _a_smooth(self, "tanh")
+
+    def asinh(self):
+        return _a_smooth(self, "asinh")
+
+    def acosh(self):
+        return _a_smooth(self, "acosh")
+
+    def atanh(self):
+        return _a_smooth(self, "atanh")
+
+    def erf(self):
+        return _a_smooth(self, "erf")
+
+    def erfc(self):
+        return _a_smooth(self, "erfc")
+
+
+_UNIT = arb(0).union(arb(1))  # the ball [0, 1] (exact: midpoint and radius 1/2)
+
+
+def _constant_node(value: arb) -> _AF:
+    return _AF(value, None, value)
+
+
+def _enc(x) -> arb:
+    return x.enclosure() if type(x) is _AF else x
+
+
+def _one_minus_square(X: arb) -> arb:
+    return 1 - _ipow(X, 2)
+
+
+def _sqrt_pi_inv2() -> arb:
+    return 2 / arb.pi().sqrt()
+
+
+def _taylor_data(name: str, x0: arb, X: arb):
+    """(phi(x0), phi'(x0), phi''(X)) for phi twice continuously differentiable on X, else None.
+
+    x0 is an exact point of X; every formula is the textbook derivative, evaluated in ball
+    arithmetic (a non-finite phi''(X) means X reaches a singularity: no linearisation).
+    """
+    if name == "exp":
+        e0 = x0.exp()
+        return e0, e0, X.exp()
+    if name == "log":
+        if not X.lower() > 0:
+            return None
+        return x0.log(), 1 / x0, -1 / _ipow(X, 2)
+    if name == "sqrt":
+        if not X.lower() > 0:
+            return None
+        s0 = x0.sqrt()
+        return s0, 1 / (2 * s0), -1 / (4 * X * X.sqrt())
+    if name == "sin":
+        return x0.sin(), x0.cos(), -X.sin()
+    if name == "cos":
+        return x0.cos(), -x0.sin(), -X.cos()
+    if name == "tan":
+        T = X.tan()
+        t0 = x0.tan()
+        return t0, 1 + _ipow(t0, 2), 2 * T * (1 + _ipow(T, 2))
+    if name == "sinh":
+        return x0.sinh(), x0.cosh(), X.sinh()
+    if name == "cosh":
+        return x0.cosh(), x0.sinh(), X.cosh()
+    if name == "tanh":
+        T = X.tanh()
+        t0 = x0.tanh()
+        return t0, 1 - _ipow(t0, 2), -2 * T * _one_minus_square(T)
+    if name == "atan":
+        return x0.atan(), 1 / (1 + _ipow(x0, 2)), -2 * X / _ipow(1 + _ipow(X, 2), 2)
+    if name == "asinh":
+        u = 1 + _ipow(X, 2)
+        return x0.asinh(), 1 / (1 + _ipow(x0, 2)).sqrt(), -X / (u * u.sqrt())
+    if name in ("asin", "acos", "atanh"):
+        if not (X.lower() > -1 and X.upper() < 1):
+            return None
+        u = _one_minus_square(X)
+        u0 = _one_minus_square(x0)
+        if name == "atanh":
+            return x0.atanh(), 1 / u0, 2 * X / _ipow(u, 2)
+        f1, f2 = 1 / u0.sqrt(), X / (u * u.sqrt())
+        return (x0.asin(), f1, f2) if name == "asin" else (x0.acos(), -f1, -f2)
+    if name == "acosh":
+        if not X.lower() > 1:
+            return None
+        u = _ipow(X, 2) - 1
+        return x0.acosh(), 1 / (_ipow(x0, 2) - 1).sqrt(), -X / (u * u.sqrt())
+    if name in ("erf", "erfc"):
+        k = _sqrt_pi_inv2()
+        f1 = k * (-_ipow(x0, 2)).exp()
+        f2 = -2 * k * X * (-_ipow(X, 2)).exp()
+        return (x0.erf(), f1, f2) if name == "erf" else (x0.erfc(), -f1, -f2)
+    raise NotImplementedError(name)
+
+
+def _ball_function(name: str, X: arb) -> arb:
+    if name == "log":
+        return _log(X)
+    if name == "sqrt":
+        return _sqrt(X)
+    return getattr(X, name)()
+
+
+def _linearise(x: _AF, X: arb, data, value: arb) -> _AF:
+    """phi(x) from (phi(x0), phi'(x0), phi''(X)) at x0 = mid X (section comment)."""
+    f0, f1, f2 = data
+    x0 = X.mid()
+    rho = X.rad()
+    remainder = f2 * _hull(arb(0), rho * rho) / 2
+    centre = f0 + f1 * (x.c - x0) + remainder
+    return _AF(centre, tuple(f1 * p for p in x.a), value)
+
+
+def _a_smooth(x: _AF, name: str) -> _AF:
+    X = x.enclosure()
+    if not X.is_finite():
+        return _constant_node(_NAN)
+    value = _ball_function(name, X)
+    if x.a is None or not value.is_finite():
+        return _constant_node(value)
+    x0 = X.mid()
+    data = _taylor_data(name, x0, X)
+    if data is None or not all(d.is_finite() for d in data):
+        return _constant_node(value)
+    return _linearise(x, X, data, value)
+
+
+def _a_log(x) -> _AF | arb:
+    return _a_smooth(x, "log") if type(x) is _AF else _log(x)
+
+
+def _a_sqrt(x) -> _AF | arb:
+    return _a_smooth(x, "sqrt") if type(x) is _AF else _sqrt(x)
+
+
+def _a_ipow(x, n: int):
+    """x**n, n an integer: Taylor with phi'' = n (n - 1) x^(n - 2) (0 not in X for n < 0)."""
+    if type(x) is not _AF:
+        return _pow_int(x, n)
+    if n == 0:
+        return arb(1)
+    if n == 1:
+        return x
+    X = x.enclosure()
+    if not X.is_finite():
+        return _constant_node(_NAN)
+    value = _pow_int(X, n)
+    if x.a is None or not value.is_finite():
+        return _constant_node(value)
+    x0 = X.mid()
+    if n < 0 and not (X.lower() > 0 or X.upper() < 0):
+        return _constant_node(_NAN)
+    data = (_pow_int(x0, n), n * _pow_int(x0, n - 1), n * (n - 1) * _pow_int(X, n - 2))
+    if not all(d.is_finite() for d in data):
+        return _constant_node(value)
+    return _linearise(x, X, data, value)
+
+
+def _a_rpow(x, p: int, q: int):
+    """x**(p/q), q >= 2: Taylor on X inside (0, inf), else the ball convention of _rpow."""
+    if type(x) is not _AF:
+        return _pow_rational(x, p, q)
+    X = x.enclosure()
+    if not X.is_finite():
+        return _constant_node(_NAN)
+    value = _pow_rational(X, p, q)
+    if x.a is None or not value.is_finite() or not X.lower() > 0:
+        return _constant_node(value)
+    x0 = X.mid()
+    e = arb(fmpq(p, q))
+    data = (
+        _pow_rational(x0, p, q),
+        e * _pow_rational(x0, p - q, q),
+        e * (e - 1) * _pow_rational(X, p - 2 * q, q),
+    )
+    if not all(d.is_finite() for d in data):
+        return _constant_node(value)
+    return _linearise(x, X, data, value)
+
+
+def _a_gpow(x, e):
+    """x**e = exp(e log x) (x > 0), either possibly a node."""
+    if type(x) is not _AF and type(e) is not _AF:
+        return _pow_general(x, e)
+    product = e * _a_log(x)
+    return product.exp() if type(product) is _AF else _constant_node(product.exp())
+
+
+def _a_abs(x):
+    if type(x) is not _AF:
+        return _abs(x)
+    X = x.enclosure()
+    if X.is_finite() and X.lower() >= 0:
+        return x
+    if X.is_finite() and X.upper() <= 0:
+        return -x
+    return _constant_node(_abs(X))
+
+
+def _a_extreme(args, pick_max: bool):
+    balls = [_enc(a) for a in args]
+    if all(b.is_finite() for b in balls):
+        for k, (a, b) in enumerate(zip(args, balls)):
+            others = balls[:k] + balls[k + 1 :]
+            if pick_max and all(b.lower() >= o.upper() for o in others):
+                return a
+            if not pick_max and all(b.upper() <= o.lower() for o in others):
+                return a
+    value = _max(*balls) if pick_max else _min(*balls)
+    return _constant_node(value)
+
+
+def _a_max(*args):
+    return _a_extreme(args, True)
+
+
+def _a_min(*args):
+    return _a_extreme(args, False)
+
+
+def _a_heaviside(x, at_zero):
+    return _constant_node(_heaviside(_enc(x), _enc(at_zero)))
+
+
+def _a_sign(x):
+    return _constant_node(_sign(_enc(x)))
+
+
+def _a_atan2(y, x):
+    return _constant_node(_atan2(_enc(y), _enc(x)))
+
+
+_AFFINE_HELPERS = {
+    "_abs": _a_abs,
+    "_ipow": _a_ipow,
+    "_sqrt": _a_sqrt,
+    "_rpow": _a_rpow,
+    "_gpow": _a_gpow,
+    "_log": _a_log,
+    "_max": _a_max,
+    "_min": _a_min,
+    "_heaviside": _a_heaviside,
+    "_sign": _a_sign,
+    "_atan2": _a_atan2,
+}
+
+
 # ------------------------------------------------------------------------ compiler
 class Program:
     """Compiled rigorous evaluator: ``program(balls) -> list of balls`` (one per output).
@@ -448,12 +862,18 @@ def _constant(node: sp.Basic) -> arb:
 
 
 def compile_exprs(
-    exprs: Iterable[object], symbols: Sequence[sp.Symbol], *, strict: bool = False
+    exprs: Iterable[object],
+    symbols: Sequence[sp.Symbol],
+    *,
+    strict: bool = False,
+    affine: bool = False,
 ) -> Program:
     """Compile sympy expressions over ``symbols`` into one rigorous ball evaluator.
 
     ``strict``: square roots and fractional powers of a ball not inside (0, inf) are
     indeterminate (instead of the real-domain convention of the module docstring).
+    ``affine``: the same code over affine-form nodes (:class:`_AF`, inputs made by
+    :func:`_box_nodes`) instead of balls; an output may then be a node or a constant ball.
     Raises NotImplementedError(node) for a node type this module does not enclose and
     ValueError for a free symbol not in ``symbols``.
     """
@@ -471,7 +891,8 @@ def compile_exprs(
     args = ", ".join(f"x{i}" for i in range(len(symbols)))
     body = "\n".join(emitter.lines) or "    pass"
     code = f"def _f({args}):\n{body}\n    return ({', '.join(outputs)},)\n"
-    namespace = dict(_STRICT_HELPERS if strict else _HELPERS, **emitter.consts, arb=arb)
+    helpers = _AFFINE_HELPERS if affine else _STRICT_HELPERS if strict else _HELPERS
+    namespace = dict(helpers, **emitter.consts, arb=arb)
     exec(compile(code, "<romsynth.verify.enclose program>", "exec"), namespace)  # noqa: S102
     return Program(symbols, namespace["_f"], len(outputs), len(emitter.lines))
 
@@ -544,21 +965,6 @@ class _Ellipsoid:
 
 
 # --------------------------------------------------------------------- objectives
-def _meet(a: arb, b: arb) -> arb:
-    """The intersection of two enclosures of the same value (a non-finite one is ignored)."""
-    if not b.is_finite():
-        return a
-    if not a.is_finite():
-        return b
-    try:
-        return a.intersection(b)
-    except ValueError as exc:  # both enclose the same value: disjoint is a contradiction
-        raise ValueError(
-            "two enclosures of the same value are disjoint: alternative forms are provably "
-            "different"
-        ) from exc
-
-
 class _Forms:
     """All forms of the same vector of functions, compiled; balls intersected per entry.
 
