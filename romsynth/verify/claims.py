@@ -249,8 +249,16 @@ def check_twins(ck) -> None:
 def check_status(ck) -> None:
     """The status is the weakest label of the conditions; the summary is its sentence."""
     cert = ck.cert
+    if cert.status == "refuted":  # validation found a violation: nothing is claimed
+        ck.require(
+            "status",
+            False,
+            "the certificate is refuted by its own validation (a simulated run violated the "
+            "guarantee): it claims nothing, and nothing is verified",
+            "status",
+        )
     rebuilt = status_of(cert.conditions)
-    if cert.status == "refuted" or rebuilt != cert.status:
+    if rebuilt != cert.status:
         ck.require(
             "status",
             False,
