@@ -137,11 +137,13 @@ def test_log_of_a_non_positive_ball_gives_no_bound() -> None:
 
 
 def test_alternatives_tighten() -> None:
-    # on the first box alone: x (1 - x) by balls is loose; 1/4 - (x - 1/2)^2 is exact
-    single = E.sup(x * (1 - x), {x: (0, 1)}, max_boxes=1)
-    both = E.sup(x * (1 - x), {x: (0, 1)}, alternatives=[R(1, 4) - (x - R(1, 2)) ** 2], max_boxes=1)
-    assert single.upper > Fraction(1, 2)
-    assert Fraction(1, 4) <= both.upper <= Fraction(1, 4) * (1 + Fraction(1, 10**8))
+    # on the first box alone: sin^2 + cos^2 on [0, 3] is loose (even in Taylor models);
+    # the identical form 1 is exact
+    f = sp.sin(x) ** 2 + sp.cos(x) ** 2
+    single = E.sup(f, {x: (0, 3)}, max_boxes=1)
+    both = E.sup(f, {x: (0, 3)}, alternatives=[sp.Integer(1)], max_boxes=1)
+    assert single.upper > Fraction(3, 2)
+    assert 1 <= both.upper <= 1 + Fraction(1, 10**8)
 
 
 def test_disjoint_alternatives_are_rejected() -> None:

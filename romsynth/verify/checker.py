@@ -735,11 +735,11 @@ def _check_coordinate_record(ck: _Checker, model: SymbolicModel, dyn: _Dynamics)
     )
     p = model.problem
     r, r_ff = p.interface.reference, p.interface.feedforward or ()
-    names = {
-        "jkd": [f"{s.name}_dot - {f.name}" for s, f in zip(r, r_ff, strict=True)],
-        "rdot": [f"{s.name}_dot" for s in r],
-        "rdot_and_rff": [f"{s.name}_dot" for s in r] + [f.name for f in r_ff],
-    }[dyn.kind]
+    if dyn.kind == "jkd":
+        names = [f"{s.name}_dot - {f.name}" for s, f in zip(r, r_ff, strict=True)]
+    else:
+        names = [f"{s.name}_dot" for s in r]
+        names += [f.name for f in r_ff] if dyn.kind == "rdot_and_rff" else []
     components = ck.cert.disturbance.get("components")
     ck.require(
         "disturbance_components",

@@ -13,10 +13,24 @@ solver), and is kept small enough to be read in one sitting:
    every point of the input balls. Where the expression is undefined on part of a ball
    (a denominator ball containing 0, a ``log`` argument ball not positive) the ball is
    indeterminate (``nan``) and the box gets no bound.
-2. A best-first branch and bound over boxes (:func:`sup`, :func:`inf`, :func:`sup_abs`,
+2. The same compiled code runs over Taylor models on boxes (``compile_exprs(...,
+   affine=True)``, the Taylor-model section): each quantity is a polynomial of degree 2
+   (degree 1 beyond three box dimensions) in the box's normalised variables with ball
+   coefficients, every truncation, linearisation (Taylor's theorem with a Lagrange
+   remainder from arb's rigorous power series) and rounding error folded into its
+   constant ball, and a plain ball range carried alongside and intersected with the
+   model's range. The overestimation of the huge expressions verify meets (a smooth
+   safety filter and its Jacobian) then shrinks with the cube of the box width
+   (first-order dependency effects cancel exactly) instead of linearly. Norms are bounded
+   from the model of sum_i v_i^2, spectral norms of 2-column (2-row) matrices from the
+   model of the largest eigenvalue of the 2x2 Gram matrix, so the entries' correlation
+   is kept.
+3. A best-first branch and bound over boxes (:func:`sup`, :func:`inf`, :func:`sup_abs`,
    :func:`sup_norm`, :func:`sup_spectral_norm`): the box with the largest rigorous upper
    bound is bisected along its widest dimension (relative to the initial width); the
    result is the maximum of the remaining boxes' upper bounds, rounded up to a rational.
+   With a ``target`` the alternative forms of a box are tried in turn only until its
+   bound is below the target.
 
 Sets. ``box`` maps each symbol to ``(lo, hi)`` with exact (rational) endpoints.
 ``region=(h, cbar)`` restricts to ``{y in box : h(y) >= -cbar}``: a box is dropped only
@@ -54,7 +68,7 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from flint import arb, ctx, fmpq, fmpq_mat
+from flint import arb, arb_series, ctx, fmpq, fmpq_mat
 
 __all__ = [
     "Bound",
@@ -228,7 +242,7 @@ def _pow_rational(x: arb, p: int, q: int) -> arb:
 
 
 def _sqrt_strict(x: arb) -> arb:
-    """sqrt on a ball inside (0, inf) only: for slopes, where the function must be smooth."""
+    """sqrt on a ball inside (0, inf) only (``compile_exprs(strict=True)``)."""
     if not x.is_finite() or not x.lower() > 0:
         return _NAN
     return x.sqrt()
@@ -319,11 +333,8 @@ _HELPERS = {
     "_sign": _sign,
     "_atan2": _atan2,
 }
-# for derivatives (mean value form): fractional powers only on positive balls, so that the
-# function is smooth wherever its derivative is enclosed
+# compile_exprs(strict=True): fractional powers only on positive balls
 _STRICT_HELPERS = dict(_HELPERS, _sqrt=_sqrt_strict, _rpow=_pow_rational_strict)
-# functions through which the mean value form is not used (not differentiable everywhere)
-_NONSMOOTH = (sp.Abs, sp.Max, sp.Min, sp.sign, sp.Heaviside, sp.atan2)
 
 
 def _meet(a: arb, b: arb) -> arb:
@@ -341,56 +352,95 @@ def _meet(a: arb, b: arb) -> arb:
         ) from exc
 
 
-# ------------------------------------------------------------------- affine forms
-# A first-order affine form over a box: the box is x_j = m_j + h_j t_j with t in [-1, 1]^n
-# (m, h exact rationals); a quantity q is represented by balls C, A_1, ..., A_n with
+# ------------------------------------------------------------------ Taylor models
+# A Taylor model over a box: the box is x_j = m_j + h_j t_j with t in [-1, 1]^n (m, h exact
+# rationals); a quantity q is a polynomial of degree 2 (degree 1 when n > _QUAD_MAX_DIMS)
+# in t with ball coefficients,
 #
-#     q(x(t)) in C + sum_j A_j t_j   for every t in [-1, 1]^n   (ball arithmetic at t),
+#     q(x(t)) in C + sum_j L_j t_j + sum_{j <= k} Q_jk t_j t_k   for every t in [-1, 1]^n,
 #
-# i.e. at each point the value is c + sum_j a_j t_j for SOME members c of C and a_j of A_j
-# (which may depend on t): every linearisation error and rounding error is folded into
-# the radius of C. Besides the form each node carries ``b``, a ball enclosing q over the
-# whole box, computed by plain ball arithmetic (the range of the form is intersected with it
-# before every nonlinear operation, and at the outputs).
+# read pointwise: at each point the value is that polynomial for SOME members of the balls
+# (which may depend on t). Every truncation, linearisation and rounding error is folded
+# into the radius of the constant ball C. Each node also carries ``b``, a ball enclosing q
+# over the whole box by plain ball arithmetic; the range of the model is intersected with
+# it before every nonlinear operation and at the outputs.
 #
-# Operations (all sound pointwise, by the membership rule of ball arithmetic):
-#   sum:      C + C', A_j + A'_j.
-#   product:  (C + L)(C' + L') = C C' + sum_j (C A'_j + C' A_j) t_j + L L', with
-#             L L' in sum_j A_j A'_j [0, 1] + [-1, 1] (sum_{j != k} |A_j| |A'_k|)
-#             (t_j^2 in [0, 1], |t_j t_k| <= 1), added to the centre.
-#   phi(q) for smooth phi (Taylor's theorem with the Lagrange remainder, expansion point
-#             x0 = the exact midpoint of X, X = the intersection of b and the range of the
-#             form, which contains every value of q on the box):
-#             phi(q) = phi(x0) + phi'(x0) (q - x0) + phi''(xi)/2 (q - x0)^2, xi in X, so
-#             C_out = phi(x0) + phi'(x0) (C - x0) + phi''(X)/2 [0, rho^2] (rho = rad X),
-#             A_out_j = phi'(x0) A_j. Used only where phi is twice continuously
-#             differentiable on all of X (checked: X inside the open domain, a finite
-#             phi''(X)); otherwise, and for Abs/Max/Min/sign/Heaviside/atan2 away from a
-#             smooth piece, the result is the constant form C = phi(X) (A = 0).
-# The inputs are exact: C = m_j, A_j = h_j (ellipsoid variables z = L'^{-1} v are the
-# corresponding exact linear combinations of the forms of v).
+# Operations (each sound pointwise, by the membership rule of ball arithmetic):
+#   sum, scaling by a ball: coefficient-wise.
+#   product: the exact product of the two polynomials, its terms of degree > 2 (> 1) bounded
+#     on the box and added to C: |L| <= sum |L_j|, |Q| <= sum |Q_jk| (|t_j| <= 1), so the
+#     degree 3-4 part lies in [-R, R], R = |L||Q'| + |L'||Q| + |Q||Q'|; at degree 1 the part
+#     L L' lies in sum_j L_j L'_j [0, 1] + [-1, 1] sum_{j != k} |L_j| |L'_k|.
+#   phi(q), phi smooth on X (X = the intersection of b with the range of the model, which
+#     contains every value of q on the box): Taylor's theorem at x0 = the exact midpoint of
+#     X with the Lagrange remainder,
+#         phi(q) = sum_{i <= d} phi_i(x0) (q - x0)^i + phi_{d+1}(xi) (q - x0)^{d+1},  xi in X,
+#     (phi_i = phi^(i)/i!, from arb's rigorous power series at the point x0 and at the
+#     ball X), with (q - x0)^2 the model product and (q - x0)^{d+1} in [-rho^{d+1},
+#     rho^{d+1}] ([0, rho^2] for d = 1), rho = rad X. Used only where phi is smooth on all
+#     of X (X inside the open domain, every series coefficient finite); otherwise, and for
+#     Abs/Max/Min/sign/Heaviside/atan2 away from a smooth piece, the result is the constant
+#     model C = phi(X).
+# The inputs are exact: C = m_j, L_j = h_j (ellipsoid variables z = L'^{-1} v are the
+# corresponding exact linear combinations of the models of v).
+
+_QUAD_MAX_DIMS = 3  # degree-2 models up to this many box dimensions, degree 1 beyond
+_UNIT = arb(0).union(arb(1))  # the ball [0, 1] (exact: midpoint and radius 1/2)
+_PAIRS: dict[int, tuple[tuple[int, int], ...]] = {}
 
 
-class _AF:
-    """A node of the affine evaluator (see the section comment): ``c + sum a_j t_j``
-    pointwise, ``a`` a tuple of balls (None: no linear part), ``b`` a ball range."""
+def _pairs(n: int) -> tuple[tuple[int, int], ...]:
+    """The degree-2 monomials t_j t_k (j <= k) of n variables, in the order of ``Q``."""
+    if n not in _PAIRS:
+        _PAIRS[n] = tuple((j, k) for j in range(n) for k in range(j, n))
+    return _PAIRS[n]
 
-    __slots__ = ("a", "b", "c")
 
-    def __init__(self, c: arb, a: tuple[arb, ...] | None, b: arb):
+def _sum_abs(coefs) -> arb:
+    total = arb(0)
+    for a in coefs:
+        total += a.abs_upper()
+    return total
+
+
+class _TM:
+    """A node of the Taylor-model evaluator (section comment): ``c + L t + t'Q t``
+    pointwise; ``l`` None for a constant, ``q`` None at degree 1; ``b`` a ball range."""
+
+    __slots__ = ("b", "c", "l", "q")
+
+    def __init__(self, c: arb, l, q, b: arb):
         self.c = c
-        self.a = a
+        self.l = l
+        self.q = q
         self.b = b
 
     # -- ranges ------------------------------------------------------------------
     def span(self) -> arb:
-        """The range of the form alone: C + [-1, 1] sum_j |A_j|."""
-        if self.a is None:
+        """A ball containing the range of the model alone over the box.
+
+        Per variable the exact range of L_j t + Q_jj t^2 on [-1, 1] (ball endpoints, and
+        the vertex -L_j^2 / (4 Q_jj) when it may lie inside), the mixed terms by |Q_jk|.
+        """
+        if self.l is None:
             return self.c
-        r = arb(0)
-        for aj in self.a:
-            r += aj.abs_upper()
-        return self.c + arb(0, r.upper())
+        if self.q is None:
+            return self.c + arb(0, _sum_abs(self.l).upper())
+        total = self.c
+        off = arb(0)
+        n = len(self.l)
+        for (j, k), qjk in zip(_pairs(n), self.q, strict=True):
+            if j != k:
+                off += qjk.abs_upper()
+        for j, lj in enumerate(self.l):
+            qjj = self.q[j * n - j * (j - 1) // 2]  # the index of (j, j) in _pairs(n)
+            crude = arb(0, lj.abs_upper().upper()) + qjj * _UNIT
+            piece = _hull(qjj - lj, qjj + lj)  # the values at t_j = -1 and t_j = 1
+            if lj.abs_lower() <= 2 * qjj.abs_upper():  # the vertex may lie in [-1, 1]
+                vertex = -_ipow(lj, 2) / (4 * qjj)
+                piece = _hull(piece, vertex) if vertex.is_finite() else crude
+            total += _meet(piece, crude)
+        return total + arb(0, off.upper())
 
     def enclosure(self) -> arb:
         """A ball containing every value of the quantity on the box."""
@@ -398,20 +448,27 @@ class _AF:
 
     # -- arithmetic --------------------------------------------------------------
     def __add__(self, o):
-        if type(o) is _AF:
-            if self.a is None:
-                a = o.a
-            elif o.a is None:
-                a = self.a
-            else:
-                a = tuple(p + q for p, q in zip(self.a, o.a))
-            return _AF(self.c + o.c, a, self.b + o.b)
-        return _AF(self.c + o, self.a, self.b + o)
+        if type(o) is not _TM:
+            return _TM(self.c + o, self.l, self.q, self.b + o)
+        if self.l is None:
+            l, q = o.l, o.q
+        elif o.l is None:
+            l, q = self.l, self.q
+        else:
+            l = tuple(p + r for p, r in zip(self.l, o.l, strict=True))
+            q = None if self.q is None else tuple(p + r for p, r in zip(self.q, o.q, strict=True))
+        return _TM(self.c + o.c, l, q, self.b + o.b)
 
     __radd__ = __add__
 
+    def _scale(self, k) -> _TM:
+        if self.l is None:
+            return _TM(self.c * k, None, None, self.b * k)
+        q = None if self.q is None else tuple(p * k for p in self.q)
+        return _TM(self.c * k, tuple(p * k for p in self.l), q, self.b * k)
+
     def __neg__(self):
-        return _AF(-self.c, None if self.a is None else tuple(-p for p in self.a), -self.b)
+        return self._scale(-1)
 
     def __sub__(self, o):
         return self + (-o)
@@ -419,173 +476,166 @@ class _AF:
     def __rsub__(self, o):
         return (-self) + o
 
-    def _scale(self, k):
-        return _AF(self.c * k, None if self.a is None else tuple(p * k for p in self.a), self.b * k)
-
     def __mul__(self, o):
-        if type(o) is not _AF:
+        if type(o) is not _TM:
             return self._scale(o)
-        if self.a is None:
-            return o._scale_node(self)
-        if o.a is None:
-            return self._scale_node(o)
-        c, d = self.c, o.c
-        a = tuple(c * q + d * p for p, q in zip(self.a, o.a))
-        diag = arb(0)
-        su = arb(0)
-        sv = arb(0)
-        cross = arb(0)
-        for p, q in zip(self.a, o.a):
-            diag += p * q
-            pu, qu = p.abs_upper(), q.abs_upper()
-            su += pu
-            sv += qu
-            cross += pu * qu
-        off = (su * sv - cross).upper()  # >= sum_{j != k} |A_j| |A'_k|
-        centre = c * d + diag * _UNIT + arb(0, off)
-        return _AF(centre, a, self.b * o.b)
+        if o.l is None:
+            out = self._scale(o.c)
+            out.b = self.b * o.b
+            return out
+        if self.l is None:
+            out = o._scale(self.c)
+            out.b = self.b * o.b
+            return out
+        a0, b0, la, lb = self.c, o.c, self.l, o.l
+        l = tuple(a0 * y + b0 * x for x, y in zip(la, lb, strict=True))
+        qa, qb = self.q, o.q
+        if qa is None:  # degree 1
+            diag = arb(0)
+            cross = arb(0)
+            for x, y in zip(la, lb, strict=True):
+                diag += x * y
+                cross += x.abs_upper() * y.abs_upper()
+            off = (_sum_abs(la) * _sum_abs(lb) - cross).upper()  # sum_{j != k} |L_j||L'_k|
+            return _TM(a0 * b0 + diag * _UNIT + arb(0, off), l, None, self.b * o.b)
+        q = []
+        for (j, k), x, y in zip(_pairs(len(la)), qa, qb, strict=True):
+            cross = la[j] * lb[k] + la[k] * lb[j] if j != k else la[j] * lb[j]
+            q.append(a0 * y + b0 * x + cross)
+        sla, slb, sqa, sqb = _sum_abs(la), _sum_abs(lb), _sum_abs(qa), _sum_abs(qb)
+        high = (sla * sqb + slb * sqa + sqa * sqb).upper()
+        return _TM(a0 * b0 + arb(0, high), l, tuple(q), self.b * o.b)
 
     __rmul__ = __mul__
 
-    def _scale_node(self, k: _AF) -> _AF:
-        """self * k for k a node without linear part (k.c encloses its value pointwise)."""
-        out = self._scale(k.c)
-        out.b = self.b * k.b
-        return out
-
     def __truediv__(self, o):
-        if type(o) is not _AF:
+        if type(o) is not _TM:
             return self._scale(1 / o)
-        return self * _a_ipow(o, -1)
+        return self * _t_ipow(o, -1)
 
     def __rtruediv__(self, o):
-        return _a_ipow(self, -1)._scale(o)
+        return _t_ipow(self, -1)._scale(o)
 
     # -- elementary functions (the names the compiler emits as methods) -----------
     def exp(self):
-        return _a_smooth(self, "exp")
+        return _t_smooth(self, "exp")
 
     def sin(self):
-        return _a_smooth(self, "sin")
+        return _t_smooth(self, "sin")
 
     def cos(self):
-        return _a_smooth(self, "cos")
+        return _t_smooth(self, "cos")
 
     def tan(self):
-        return _a_smooth(self, "tan")
+        return _t_smooth(self, "tan")
 
     def atan(self):
-        return _a_smooth(self, "atan")
+        return _t_smooth(self, "atan")
 
     def asin(self):
-        return _a_smooth(self, "asin")
+        return _t_smooth(self, "asin")
 
     def acos(self):
-        return _a_smooth(self, "acos")
+        return _t_smooth(self, "acos")
 
     def sinh(self):
-        return _a_smooth(self, "sinh")
+        return _t_smooth(self, "sinh")
 
     def cosh(self):
-        return _a_smooth(self, "cosh")
+        return _t_smooth(self, "cosh")
 
     def tanh(self):
-        return _a_smooth(self, "tanh")
+        return _t_smooth(self, "tanh")
 
     def asinh(self):
-        return _a_smooth(self, "asinh")
+        return _t_smooth(self, "asinh")
 
     def acosh(self):
-        return _a_smooth(self, "acosh")
+        return _t_smooth(self, "acosh")
 
     def atanh(self):
-        return _a_smooth(self, "atanh")
+        return _t_smooth(self, "atanh")
 
     def erf(self):
-        return _a_smooth(self, "erf")
+        return _t_smooth(self, "erf")
 
     def erfc(self):
-        return _a_smooth(self, "erfc")
+        return _t_smooth(self, "erfc")
 
 
-_UNIT = arb(0).union(arb(1))  # the ball [0, 1] (exact: midpoint and radius 1/2)
-
-
-def _constant_node(value: arb) -> _AF:
-    return _AF(value, None, value)
+def _constant_node(value: arb) -> _TM:
+    return _TM(value, None, None, value)
 
 
 def _enc(x) -> arb:
-    return x.enclosure() if type(x) is _AF else x
+    return x.enclosure() if type(x) is _TM else x
 
 
-def _one_minus_square(X: arb) -> arb:
-    return 1 - _ipow(X, 2)
+def _series(name: str, x: arb, n: int, arg=None) -> list[arb]:
+    """phi^(i)(x)/i! for i < n, rigorous for every point of the ball x (arb power series)."""
+    s = arb_series([x, 1], prec=n)
+    if name in ("exp", "log", "sqrt", "sin", "cos", "tan", "atan", "asin", "acos", "erf", "erfc"):
+        r = getattr(s, name)()
+    elif name == "pow":  # s ** arg, arg an int or a ball (x > 0 then)
+        r = s**arg
+    elif name == "sinh":
+        e = s.exp()
+        r = (e - 1 / e) / 2
+    elif name == "cosh":
+        e = s.exp()
+        r = (e + 1 / e) / 2
+    elif name == "tanh":
+        r = 1 - 2 / ((2 * s).exp() + 1)
+    elif name == "asinh":
+        r = (s + (s * s + 1).sqrt()).log()
+    elif name == "acosh":
+        r = (s + (s * s - 1).sqrt()).log()
+    elif name == "atanh":
+        r = ((1 + s).log() - (1 - s).log()) / 2
+    else:
+        raise NotImplementedError(name)
+    coefs = list(r.coeffs())[:n]
+    return coefs + [arb(0)] * (n - len(coefs))
 
 
-def _sqrt_pi_inv2() -> arb:
-    return 2 / arb.pi().sqrt()
-
-
-def _taylor_data(name: str, x0: arb, X: arb):
-    """(phi(x0), phi'(x0), phi''(X)) for phi twice continuously differentiable on X, else None.
-
-    x0 is an exact point of X; every formula is the textbook derivative, evaluated in ball
-    arithmetic (a non-finite phi''(X) means X reaches a singularity: no linearisation).
-    """
-    if name == "exp":
-        e0 = x0.exp()
-        return e0, e0, X.exp()
-    if name == "log":
-        if not X.lower() > 0:
-            return None
-        return x0.log(), 1 / x0, -1 / _ipow(X, 2)
-    if name == "sqrt":
-        if not X.lower() > 0:
-            return None
-        s0 = x0.sqrt()
-        return s0, 1 / (2 * s0), -1 / (4 * X * X.sqrt())
-    if name == "sin":
-        return x0.sin(), x0.cos(), -X.sin()
-    if name == "cos":
-        return x0.cos(), -x0.sin(), -X.cos()
-    if name == "tan":
-        T = X.tan()
-        t0 = x0.tan()
-        return t0, 1 + _ipow(t0, 2), 2 * T * (1 + _ipow(T, 2))
-    if name == "sinh":
-        return x0.sinh(), x0.cosh(), X.sinh()
-    if name == "cosh":
-        return x0.cosh(), x0.sinh(), X.cosh()
-    if name == "tanh":
-        T = X.tanh()
-        t0 = x0.tanh()
-        return t0, 1 - _ipow(t0, 2), -2 * T * _one_minus_square(T)
-    if name == "atan":
-        return x0.atan(), 1 / (1 + _ipow(x0, 2)), -2 * X / _ipow(1 + _ipow(X, 2), 2)
-    if name == "asinh":
-        u = 1 + _ipow(X, 2)
-        return x0.asinh(), 1 / (1 + _ipow(x0, 2)).sqrt(), -X / (u * u.sqrt())
+def _in_domain(name: str, X: arb, arg=None) -> bool:
+    """X inside the open set where phi is smooth (the series is then finite on X)."""
+    if name in ("log", "sqrt"):
+        return X.lower() > 0
+    if name == "pow":
+        if isinstance(arg, int):
+            return arg >= 0 or X.lower() > 0 or X.upper() < 0
+        return X.lower() > 0
     if name in ("asin", "acos", "atanh"):
-        if not (X.lower() > -1 and X.upper() < 1):
-            return None
-        u = _one_minus_square(X)
-        u0 = _one_minus_square(x0)
-        if name == "atanh":
-            return x0.atanh(), 1 / u0, 2 * X / _ipow(u, 2)
-        f1, f2 = 1 / u0.sqrt(), X / (u * u.sqrt())
-        return (x0.asin(), f1, f2) if name == "asin" else (x0.acos(), -f1, -f2)
+        return X.lower() > -1 and X.upper() < 1
     if name == "acosh":
-        if not X.lower() > 1:
-            return None
-        u = _ipow(X, 2) - 1
-        return x0.acosh(), 1 / (_ipow(x0, 2) - 1).sqrt(), -X / (u * u.sqrt())
-    if name in ("erf", "erfc"):
-        k = _sqrt_pi_inv2()
-        f1 = k * (-_ipow(x0, 2)).exp()
-        f2 = -2 * k * X * (-_ipow(X, 2)).exp()
-        return (x0.erf(), f1, f2) if name == "erf" else (x0.erfc(), -f1, -f2)
-    raise NotImplementedError(name)
+        return X.lower() > 1
+    return True
+
+
+def _taylor(x: _TM, X: arb, name: str, value: arb, arg=None) -> _TM:
+    """phi(x) by Taylor's theorem at x0 = mid X (section comment); constant on failure."""
+    if x.l is None or not value.is_finite() or not _in_domain(name, X, arg):
+        return _constant_node(value)
+    degree = 1 if x.q is None else 2
+    x0 = X.mid()
+    try:
+        k = _series(name, x0, degree + 1, arg)
+        d = _series(name, X, degree + 2, arg)[degree + 1]
+    except (ValueError, ZeroDivisionError):  # e.g. a series division by a non-finite ball
+        return _constant_node(value)
+    if not (d.is_finite() and all(c.is_finite() for c in k)):
+        return _constant_node(value)
+    rho = X.rad()
+    u = _TM(x.c - x0, x.l, x.q, X - x0)
+    if degree == 1:
+        out = u._scale(k[1]) + k[0]
+        out.c += d * _hull(arb(0), rho * rho)
+    else:
+        out = u._scale(k[1]) + (u * u)._scale(k[2]) + k[0]
+        out.c += d * arb(0, (rho * rho * rho).upper())
+    out.b = value
+    return out
 
 
 def _ball_function(name: str, X: arb) -> arb:
@@ -596,41 +646,24 @@ def _ball_function(name: str, X: arb) -> arb:
     return getattr(X, name)()
 
 
-def _linearise(x: _AF, X: arb, data, value: arb) -> _AF:
-    """phi(x) from (phi(x0), phi'(x0), phi''(X)) at x0 = mid X (section comment)."""
-    f0, f1, f2 = data
-    x0 = X.mid()
-    rho = X.rad()
-    remainder = f2 * _hull(arb(0), rho * rho) / 2
-    centre = f0 + f1 * (x.c - x0) + remainder
-    return _AF(centre, tuple(f1 * p for p in x.a), value)
-
-
-def _a_smooth(x: _AF, name: str) -> _AF:
+def _t_smooth(x: _TM, name: str) -> _TM:
     X = x.enclosure()
     if not X.is_finite():
         return _constant_node(_NAN)
-    value = _ball_function(name, X)
-    if x.a is None or not value.is_finite():
-        return _constant_node(value)
-    x0 = X.mid()
-    data = _taylor_data(name, x0, X)
-    if data is None or not all(d.is_finite() for d in data):
-        return _constant_node(value)
-    return _linearise(x, X, data, value)
+    return _taylor(x, X, name, _ball_function(name, X))
 
 
-def _a_log(x) -> _AF | arb:
-    return _a_smooth(x, "log") if type(x) is _AF else _log(x)
+def _t_log(x):
+    return _t_smooth(x, "log") if type(x) is _TM else _log(x)
 
 
-def _a_sqrt(x) -> _AF | arb:
-    return _a_smooth(x, "sqrt") if type(x) is _AF else _sqrt(x)
+def _t_sqrt(x):
+    return _t_smooth(x, "sqrt") if type(x) is _TM else _sqrt(x)
 
 
-def _a_ipow(x, n: int):
-    """x**n, n an integer: Taylor with phi'' = n (n - 1) x^(n - 2) (0 not in X for n < 0)."""
-    if type(x) is not _AF:
+def _t_ipow(x, n: int):
+    """x**n for an integer n (0 not in X for n < 0)."""
+    if type(x) is not _TM:
         return _pow_int(x, n)
     if n == 0:
         return arb(1)
@@ -639,50 +672,35 @@ def _a_ipow(x, n: int):
     X = x.enclosure()
     if not X.is_finite():
         return _constant_node(_NAN)
-    value = _pow_int(X, n)
-    if x.a is None or not value.is_finite():
-        return _constant_node(value)
-    x0 = X.mid()
-    if n < 0 and not (X.lower() > 0 or X.upper() < 0):
-        return _constant_node(_NAN)
-    data = (_pow_int(x0, n), n * _pow_int(x0, n - 1), n * (n - 1) * _pow_int(X, n - 2))
-    if not all(d.is_finite() for d in data):
-        return _constant_node(value)
-    return _linearise(x, X, data, value)
+    if n == 2 and x.l is not None:  # the model product: exact up to degree 2
+        out = x * x
+        out.b = _ipow(X, 2)
+        return out
+    return _taylor(x, X, "pow", _pow_int(X, n), n)
 
 
-def _a_rpow(x, p: int, q: int):
+def _t_rpow(x, p: int, q: int):
     """x**(p/q), q >= 2: Taylor on X inside (0, inf), else the ball convention of _rpow."""
-    if type(x) is not _AF:
+    if type(x) is not _TM:
         return _pow_rational(x, p, q)
     X = x.enclosure()
     if not X.is_finite():
         return _constant_node(_NAN)
-    value = _pow_rational(X, p, q)
-    if x.a is None or not value.is_finite() or not X.lower() > 0:
-        return _constant_node(value)
-    x0 = X.mid()
-    e = arb(fmpq(p, q))
-    data = (
-        _pow_rational(x0, p, q),
-        e * _pow_rational(x0, p - q, q),
-        e * (e - 1) * _pow_rational(X, p - 2 * q, q),
-    )
-    if not all(d.is_finite() for d in data):
-        return _constant_node(value)
-    return _linearise(x, X, data, value)
+    if q == 2 and p == 1:
+        return _taylor(x, X, "sqrt", _pow_rational(X, p, q))
+    return _taylor(x, X, "pow", _pow_rational(X, p, q), arb(fmpq(p, q)))
 
 
-def _a_gpow(x, e):
+def _t_gpow(x, e):
     """x**e = exp(e log x) (x > 0), either possibly a node."""
-    if type(x) is not _AF and type(e) is not _AF:
+    if type(x) is not _TM and type(e) is not _TM:
         return _pow_general(x, e)
-    product = e * _a_log(x)
-    return product.exp() if type(product) is _AF else _constant_node(product.exp())
+    product = e * _t_log(x)
+    return product.exp() if type(product) is _TM else _constant_node(product.exp())
 
 
-def _a_abs(x):
-    if type(x) is not _AF:
+def _t_abs(x):
+    if type(x) is not _TM:
         return _abs(x)
     X = x.enclosure()
     if X.is_finite() and X.lower() >= 0:
@@ -692,52 +710,68 @@ def _a_abs(x):
     return _constant_node(_abs(X))
 
 
-def _a_extreme(args, pick_max: bool):
+def _t_extreme(args, pick_max: bool):
     balls = [_enc(a) for a in args]
     if all(b.is_finite() for b in balls):
-        for k, (a, b) in enumerate(zip(args, balls)):
+        for k, (a, b) in enumerate(zip(args, balls, strict=True)):
             others = balls[:k] + balls[k + 1 :]
             if pick_max and all(b.lower() >= o.upper() for o in others):
                 return a
             if not pick_max and all(b.upper() <= o.lower() for o in others):
                 return a
-    value = _max(*balls) if pick_max else _min(*balls)
-    return _constant_node(value)
+    return _constant_node(_max(*balls) if pick_max else _min(*balls))
 
 
-def _a_max(*args):
-    return _a_extreme(args, True)
+def _t_max(*args):
+    return _t_extreme(args, True)
 
 
-def _a_min(*args):
-    return _a_extreme(args, False)
+def _t_min(*args):
+    return _t_extreme(args, False)
 
 
-def _a_heaviside(x, at_zero):
+def _t_heaviside(x, at_zero):
     return _constant_node(_heaviside(_enc(x), _enc(at_zero)))
 
 
-def _a_sign(x):
+def _t_sign(x):
     return _constant_node(_sign(_enc(x)))
 
 
-def _a_atan2(y, x):
+def _t_atan2(y, x):
     return _constant_node(_atan2(_enc(y), _enc(x)))
 
 
-_AFFINE_HELPERS = {
-    "_abs": _a_abs,
-    "_ipow": _a_ipow,
-    "_sqrt": _a_sqrt,
-    "_rpow": _a_rpow,
-    "_gpow": _a_gpow,
-    "_log": _a_log,
-    "_max": _a_max,
-    "_min": _a_min,
-    "_heaviside": _a_heaviside,
-    "_sign": _a_sign,
-    "_atan2": _a_atan2,
+_TM_HELPERS = {
+    "_abs": _t_abs,
+    "_ipow": _t_ipow,
+    "_sqrt": _t_sqrt,
+    "_rpow": _t_rpow,
+    "_gpow": _t_gpow,
+    "_log": _t_log,
+    "_max": _t_max,
+    "_min": _t_min,
+    "_heaviside": _t_heaviside,
+    "_sign": _t_sign,
+    "_atan2": _t_atan2,
 }
+
+
+def _box_nodes(lo: Sequence[fmpq], hi: Sequence[fmpq]) -> list[_TM]:
+    """The exact models x_j = m_j + h_j t_j of a box (t over its non-degenerate sides)."""
+    dims = [j for j, (a, b) in enumerate(zip(lo, hi, strict=True)) if a != b]
+    n = len(dims)
+    zero = arb(0)
+    quad = (zero,) * len(_pairs(n)) if 0 < n <= _QUAD_MAX_DIMS else None
+    out = []
+    for j, (a, b) in enumerate(zip(lo, hi, strict=True)):
+        if a == b:
+            out.append(_constant_node(arb(a)))
+            continue
+        l = [zero] * n
+        l[dims.index(j)] = arb((b - a) / 2)
+        out.append(_TM(arb((a + b) / 2), tuple(l), quad, _hull(arb(a), arb(b))))
+    return out
 
 
 # ------------------------------------------------------------------------ compiler
@@ -872,7 +906,7 @@ def compile_exprs(
 
     ``strict``: square roots and fractional powers of a ball not inside (0, inf) are
     indeterminate (instead of the real-domain convention of the module docstring).
-    ``affine``: the same code over affine-form nodes (:class:`_AF`, inputs made by
+    ``affine``: the same code over Taylor-model nodes (:class:`_TM`, inputs made by
     :func:`_box_nodes`) instead of balls; an output may then be a node or a constant ball.
     Raises NotImplementedError(node) for a node type this module does not enclose and
     ValueError for a free symbol not in ``symbols``.
@@ -891,7 +925,7 @@ def compile_exprs(
     args = ", ".join(f"x{i}" for i in range(len(symbols)))
     body = "\n".join(emitter.lines) or "    pass"
     code = f"def _f({args}):\n{body}\n    return ({', '.join(outputs)},)\n"
-    helpers = _AFFINE_HELPERS if affine else _STRICT_HELPERS if strict else _HELPERS
+    helpers = _TM_HELPERS if affine else _STRICT_HELPERS if strict else _HELPERS
     namespace = dict(helpers, **emitter.consts, arb=arb)
     exec(compile(code, "<romsynth.verify.enclose program>", "exec"), namespace)  # noqa: S102
     return Program(symbols, namespace["_f"], len(outputs), len(emitter.lines))
@@ -939,6 +973,16 @@ class _Ellipsoid:
         with _precision():
             self._coef = [[arb(c) for c in row] for row in self.map]
 
+    def z_models(self, v: Sequence[_TM]) -> list[_TM]:
+        out = []
+        for row in self._coef:
+            acc = arb(0)
+            for c, vi in zip(row, v, strict=True):
+                if c != 0:
+                    acc = acc + vi._scale(c)
+            out.append(acc if type(acc) is _TM else _constant_node(acc))
+        return out
+
     def z_balls(self, v: Sequence[arb]) -> list[arb]:
         out = []
         for row in self._coef:
@@ -966,61 +1010,64 @@ class _Ellipsoid:
 
 # --------------------------------------------------------------------- objectives
 class _Forms:
-    """All forms of the same vector of functions, compiled; balls intersected per entry.
+    """All forms of the same vector of functions, compiled twice: over balls (points) and
+    over Taylor models (boxes, see the Taylor-model section); per entry the enclosures of
+    all forms are intersected."""
 
-    With ``mean_value`` (default) each smooth entry (no Abs/Max/Min/sign/Heaviside/atan2)
-    is also enclosed by the mean value form ``f(c) + sum_j df/dx_j(X) (X_j - c_j)`` (c the
-    box centre; the derivatives compiled ``strict``, so a finite slope enclosure means f is
-    smooth on the box), intersected with the natural enclosure: the overestimation then
-    shrinks quadratically with the box width instead of linearly.
-    """
-
-    def __init__(
-        self, forms: list[list[sp.Expr]], symbols: tuple[sp.Symbol, ...], mean_value: bool
-    ):
+    def __init__(self, forms: list[list[sp.Expr]], symbols: tuple[sp.Symbol, ...]):
         n = len(forms[0])
         if any(len(f) != n for f in forms):
             raise ValueError("an alternative form has a different shape")
         self.n = n
         self.programs = [compile_exprs(f, symbols) for f in forms]
-        self.slopes: list[tuple[Program | None, list[tuple[int, int]]]] = []
-        for f in forms:
-            pairs = []
-            if mean_value:
-                pairs = [
-                    (i, j)
-                    for i, e in enumerate(f)
-                    if not e.has(*_NONSMOOTH)
-                    for j, s in enumerate(symbols)
-                    if s in e.free_symbols
-                ]
-            derivatives = [sp.diff(f[i], symbols[j]) for i, j in pairs]
-            program = compile_exprs(derivatives, symbols, strict=True) if pairs else None
-            self.slopes.append((program, pairs))
+        self.models = [compile_exprs(f, symbols, affine=True) for f in forms]
 
-    def balls(self, inputs: Sequence[arb], centre: Sequence[arb] | None = None) -> list[arb]:
-        """The enclosure of every entry over the box; ``self.expansions`` keeps, per form,
-        ``(values, at_centre, slopes)`` (None without a centre) for :class:`_Spectral`."""
+    def balls(self, inputs: Sequence[arb]) -> list[arb]:
+        """The intersected ball enclosures of every entry (inputs: balls)."""
         out: list[arb] | None = None
-        self.expansions = []
-        for program, (slope, pairs) in zip(self.programs, self.slopes, strict=True):
+        for program in self.programs:
             values = program(inputs)
-            expansion = None
-            if slope is not None and centre is not None:
-                at_centre = program(centre)
-                slopes = {}
-                mean = {i: at_centre[i] for i, _ in pairs}
-                for (i, j), d in zip(pairs, slope(inputs), strict=True):
-                    slopes[i, j] = d
-                    mean[i] = mean[i] + d * (inputs[j] - centre[j])
-                for i, m in mean.items():
-                    values[i] = _meet(values[i], m)
-                expansion = (list(values), at_centre, slopes)
-            self.expansions.append(expansion)
-            if out is not None:
-                values = [_meet(a, b) for a, b in zip(out, values, strict=True)]
-            out = values
+            out = values if out is None else [_meet(a, b) for a, b in zip(out, values, strict=True)]
         return out
+
+    def upper(self, nodes: Sequence[_TM], objective, target: fmpq | None) -> fmpq | None:
+        """The objective's bound over the box of ``nodes``: the forms in turn, each entry's
+        enclosure intersected over the forms so far and its narrowest model kept; stops
+        early once the bound is <= target (first trying plain balls alone)."""
+        if target is not None:  # plain balls first: cheap, and often enough far from the sup
+            bound = objective.upper(self.balls([node.b for node in nodes]))
+            if bound is not None and bound <= target:
+                return bound
+        balls: list[arb] | None = None
+        models: list[_TM] | None = None
+        best = None
+        for program in self.models:
+            outs = [o if type(o) is _TM else _constant_node(o) for o in program(nodes)]
+            encl = [o.enclosure() for o in outs]
+            if balls is None:
+                balls, models = encl, outs
+            else:
+                balls = [_meet(a, b) for a, b in zip(balls, encl, strict=True)]
+                models = [
+                    o if _narrower(e, m.enclosure()) else m
+                    for o, e, m in zip(outs, encl, models, strict=True)
+                ]
+            bound = objective.upper(balls)
+            modelled = objective.upper_models(models)
+            if modelled is not None and (bound is None or modelled < bound):
+                bound = modelled
+            if bound is not None and (best is None or bound < best):
+                best = bound
+            if best is not None and target is not None and best <= target:
+                break
+        return best
+
+
+def _narrower(a: arb, b: arb) -> bool:
+    """a is a finite ball narrower than b (or b is not finite)."""
+    if not a.is_finite():
+        return False
+    return not b.is_finite() or a.rad() < b.rad()
 
 
 def _vector(value: object) -> list[sp.Expr]:
@@ -1051,6 +1098,9 @@ class _Scalar:
         low = b.abs_lower() if self.absolute else (b if self.sense > 0 else -b).lower()
         return float(_exact(low))
 
+    def upper_models(self, models: list[_TM]) -> fmpq | None:
+        return None  # the entry's enclosure (the balls) already is the model's range
+
 
 class _Norm:
     def upper(self, balls: list[arb]) -> fmpq | None:
@@ -1058,6 +1108,10 @@ class _Norm:
             return None
         total = sum((b.abs_upper() ** 2 for b in balls), arb(0))
         return _upper(total.sqrt())
+
+    def upper_models(self, models: list[_TM]) -> fmpq | None:
+        """sqrt of the range of the model of sum_i v_i^2 (keeps the entries' correlation)."""
+        return _sqrt_upper_of(_sum_of_squares(models))
 
     def point(self, balls: list[arb]) -> float | None:
         if not all(b.is_finite() for b in balls):
@@ -1110,6 +1164,22 @@ def _largest_eigenvalue(gram: fmpq_mat) -> float:
     return float(np.linalg.eigvalsh(G)[-1])
 
 
+def _sum_of_squares(models: Sequence[_TM]):
+    total = arb(0)
+    for m in models:
+        total = total + _t_ipow(m, 2)
+    return total
+
+
+def _sqrt_upper_of(value) -> fmpq | None:
+    """A rational >= sqrt of every value of a non-negative quantity (a model or a ball)."""
+    ball = _enc(value)
+    if not ball.is_finite():
+        return None
+    top = ball.upper()
+    return _upper(top.sqrt()) if top > 0 else fmpq(0)
+
+
 class _Spectral:
     """||M||_2 <= ||M0||_2 + ||Delta||_F with M0 the exact midpoint matrix (a 1-row or
     1-column M is a vector: its spectral norm is its Euclidean norm, see :class:`_Norm`).
@@ -1131,38 +1201,25 @@ class _Spectral:
             return frob
         return min(_upper(arb(t2).sqrt() + delta), frob)
 
-    def linearised(self, values, at_centre, slopes, deviations, vertices) -> fmpq | None:
-        """First-order bound: entry_i in C_i + sum_j D_ij s_j + [-e_i, e_i] (C, D exact
-        midpoints of f(c) and of the slope enclosures, s = x - c, e_i collecting the radii),
-        so ||M|| <= max over the box vertices of ||C + sum_j D_j s_j||_2 + ||e||_2: the norm
-        of an affine function of s is convex, so its maximum over the box (or its image
-        under z = L'^{-1} v) is at a vertex. An entry without slopes uses its enclosure."""
+    def upper_models(self, models: list[_TM]) -> fmpq | None:
+        """With two columns (rows), ||M||^2 is the largest eigenvalue of the 2x2 Gram matrix
+        G = M'M (MM'): (g11 + g22)/2 + sqrt(((g11 - g22)/2)^2 + g12^2), all in Taylor
+        models (so the entries' correlation is kept). Other shapes: None."""
         rows, cols = self.shape
-        n = rows * cols
-        C, terms, err = [], [], arb(0)
-        for i in range(n):
-            row_slopes = {j: d for (k, j), d in slopes.items() if k == i}
-            base = at_centre[i] if row_slopes else values[i]
-            if not base.is_finite() or not all(d.is_finite() for d in row_slopes.values()):
-                return None
-            C.append(_exact(base.mid()))
-            terms.append([(j, _exact(d.mid())) for j, d in row_slopes.items()])
-            e = base.rad()
-            for j, d in row_slopes.items():
-                e += d.rad() * deviations[j].abs_upper()
-            err += e * e
-        worst = None
-        for s in vertices:
-            entries = [C[i] + sum((dm * s[j] for j, dm in terms[i]), fmpq(0)) for i in range(n)]
-            A = fmpq_mat(rows, cols, entries)
-            gram = A.transpose() * A if cols <= rows else A * A.transpose()
-            t2 = _gram_bound(gram, _largest_eigenvalue(gram))
-            if t2 is None:
-                return None
-            worst = t2 if worst is None or t2 > worst else worst
-        if worst is None:
+        if min(rows, cols) != 2:
             return None
-        return _upper(arb(worst).sqrt() + err.sqrt())
+        M = [models[i * cols : (i + 1) * cols] for i in range(rows)]
+        if cols != 2:  # M M' instead: rows == 2
+            M = [[M[i][j] for i in range(rows)] for j in range(cols)]
+        g11 = _sum_of_squares([row[0] for row in M])
+        g22 = _sum_of_squares([row[1] for row in M])
+        g12 = arb(0)
+        for row in M:
+            g12 = g12 + row[0] * row[1]
+        half_gap = (g11 - g22) * fmpq(1, 2)
+        radicand = _t_ipow(half_gap, 2) + _t_ipow(g12, 2)
+        root = _t_sqrt(radicand)  # the radicand is a sum of squares: real-domain sqrt
+        return _sqrt_upper_of((g11 + g22) * fmpq(1, 2) + root)
 
     def point(self, balls: list[arb]) -> float | None:
         if not all(b.is_finite() for b in balls):
@@ -1222,7 +1279,6 @@ class _Search:
         target: Fraction | None,
         time_limit: float | None,
         seed: int,
-        mean_value: bool = True,
     ) -> None:
         self.box_symbols = tuple(box)
         self.lo0 = [_fq(_fraction(box[s][0])) for s in self.box_symbols]
@@ -1242,12 +1298,12 @@ class _Search:
             self.lo0 += [-s for s in self.ell.half]
             self.hi0 += list(self.ell.half)
         self.width0 = [b - a for a, b in zip(self.lo0, self.hi0, strict=True)]
-        point_box = all(w == 0 for w in self.width0)
-        self.forms = _Forms(forms, self.symbols, mean_value and not point_box)
+        self.forms = _Forms(forms, self.symbols)
         self.objective = objective
         if region is not None:
             h, cbar = region
             self.h = compile_exprs([h], self.symbols)
+            self.h_model = compile_exprs([h], self.symbols, affine=True)
             self.cbar = _fq(_fraction(cbar))
         else:
             self.h = None
@@ -1268,9 +1324,10 @@ class _Search:
             balls = balls[: self.nbox] + self.ell.z_balls(balls[self.nbox :])
         return balls
 
-    def region_status(self, balls: list[arb]) -> int:
+    def region_status(self, nodes: list[_TM]) -> int:
         """-1: rigorously outside {h >= -cbar}; 1: rigorously inside; 0: unknown."""
-        (hb,) = self.h(balls)
+        (hn,) = self.h_model(nodes)
+        hb = _enc(hn)
         if not hb.is_finite():
             return 0
         if _upper(hb) < -self.cbar:
@@ -1304,6 +1361,13 @@ class _Search:
             self.sample(point, False)
 
     # -- boxes -------------------------------------------------------------------
+    def nodes(self, lo: Sequence[fmpq], hi: Sequence[fmpq]) -> list[_TM]:
+        """The Taylor models of the inputs over the box (z = L'^{-1} v for the ellipsoid)."""
+        nodes = _box_nodes(lo, hi)
+        if self.ell:
+            nodes = nodes[: self.nbox] + self.ell.z_models(nodes[self.nbox :])
+        return nodes
+
     def visit(self, lo: list[fmpq], hi: list[fmpq], inside: int):
         """(upper or None, inside flag) or None when the box misses the set."""
         self.boxes += 1
@@ -1314,48 +1378,17 @@ class _Search:
             ell_inside = status > 0
         else:
             ell_inside = True
-        balls = self.inputs(lo, hi)
+        nodes = self.nodes(lo, hi)
         region_inside = inside & 2
         if self.h is not None and not region_inside:
-            status = self.region_status(balls)
+            status = self.region_status(nodes)
             if status < 0:
                 return None
             region_inside = 2 if status > 0 else 0
         elif self.h is None:
             region_inside = 2
         flags = region_inside | (1 if ell_inside else 0)
-        centre = None
-        if any(a != b for a, b in zip(lo, hi, strict=True)):
-            centre = self.inputs(*([[(a + b) / 2 for a, b in zip(lo, hi, strict=True)]] * 2))
-        upper = self.objective.upper(self.forms.balls(balls, centre))
-        if centre is not None and isinstance(self.objective, _Spectral):
-            deviations = [b - c for b, c in zip(balls, centre, strict=True)]
-            for expansion in self.forms.expansions:
-                if expansion is None:
-                    continue
-                linear = self.objective.linearised(*expansion, deviations, self.vertices(lo, hi))
-                if linear is not None and (upper is None or linear < upper):
-                    upper = linear
-        return upper, flags
-
-    def vertices(self, lo, hi) -> list[list[fmpq]]:
-        """x - c at the vertices of the box (through z = L'^{-1} v for ellipsoid variables)."""
-        half = [(b - a) / 2 for a, b in zip(lo, hi, strict=True)]
-        dims = [k for k, h in enumerate(half) if h != 0]
-        out = []
-        for signs in range(2 ** len(dims)):
-            s = [fmpq(0)] * len(half)
-            for bit, k in enumerate(dims):
-                s[k] = half[k] if signs >> bit & 1 else -half[k]
-            if self.ell:
-                v = s[self.nbox :]
-                z = [
-                    sum((c * vi for c, vi in zip(row, v, strict=True)), fmpq(0))
-                    for row in self.ell.map
-                ]
-                s = s[: self.nbox] + z
-            out.append(s)
-        return out
+        return self.forms.upper(nodes, self.objective, self.target), flags
 
     def split_dim(self, lo, hi) -> int | None:
         best, dim = fmpq(0), None
