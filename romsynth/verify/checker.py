@@ -609,7 +609,7 @@ def _row_sector(ck: _Checker, dyn: _Dynamics, z: list, w: list, w_bound) -> _Dyn
     ]
     if q and w_bound is None:
         ck.require("sector_bound_w", False, "the remainder depends on w but no disturbance_bound")
-    wmax = sp.sympify(w_bound) if q else sp.Integer(0)
+    wmax = sp.S(w_bound) if q else sp.Integer(0)  # a loaded number, never text
     box = {}
     for s, b in zip(list(z) + list(w), list(dyn.bounds) + [wmax] * q, strict=True):
         top = enclosing_interval(b)[1]

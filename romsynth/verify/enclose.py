@@ -92,6 +92,16 @@ _RANDOM_BITS = 20
 _MIN_RELATIVE_WIDTH = fmpq(1, 2**40)  # boxes narrower than this (relative) are final
 
 
+def _expr(value: object) -> sp.Basic:
+    """A sympy object from a sympy object or a Python number: never from text (the
+    expressions verify bounds are built by the problem reader, not parsed here)."""
+    if isinstance(value, str):
+        raise TypeError("enclose takes sympy expressions or numbers, never text")
+    if isinstance(value, sp.Basic | sp.MatrixBase):
+        return value
+    return sp.sympify(value, strict=True)
+
+
 @contextmanager
 def _precision(bits: int = PREC):
     old = ctx.prec
@@ -117,7 +127,7 @@ def _fraction(value: object) -> Fraction:
         return Fraction(value)
     if isinstance(value, fmpq):
         return Fraction(int(value.p), int(value.q))
-    expr = sp.sympify(value)
+    expr = _expr(value)
     if expr.is_Rational:
         return Fraction(int(expr.p), int(expr.q))
     if expr.is_Float:
@@ -177,7 +187,7 @@ def enclosing_interval(value: object) -> tuple[Fraction, Fraction]:
     if exact is not None:
         return exact, exact
     with _precision():
-        ball = _constant(sp.sympify(value))
+        ball = _constant(_expr(value))
     if not ball.is_finite():
         raise ValueError(f"cannot enclose {value!r}")
     return _frac(_exact(ball.lower())), _frac(_exact(ball.upper()))
@@ -912,7 +922,7 @@ def compile_exprs(
     ValueError for a free symbol not in ``symbols``.
     """
     symbols = tuple(symbols)
-    items = [sp.sympify(e) for e in exprs]
+    items = [_expr(e) for e in exprs]
     extra = set().union(*(e.free_symbols for e in items)) - set(symbols) if items else set()
     if extra:
         raise ValueError(f"free symbols {sorted(map(str, extra))} are not box variables")
@@ -1074,8 +1084,8 @@ def _vector(value: object) -> list[sp.Expr]:
     if isinstance(value, sp.MatrixBase):
         return list(value)
     if isinstance(value, (list, tuple)):
-        return [sp.sympify(v) for v in value]
-    return [sp.sympify(value)]
+        return [_expr(v) for v in value]
+    return [_expr(value)]
 
 
 class _Scalar:
@@ -1532,7 +1542,7 @@ def sup(
     seed: int = 0,
 ) -> Bound:
     """A sound rational upper bound of sup f over the set (box, region, ellipsoid)."""
-    forms = [[sp.sympify(expr)]] + [[sp.sympify(a)] for a in alternatives]
+    forms = [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
     opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, target, time_limit, seed)
     return _bound(forms, _Scalar(1), box, **opts)
 
@@ -1552,7 +1562,7 @@ def inf(
     seed: int = 0,
 ) -> LowerBound:
     """A sound rational lower bound of inf f over the set (``target``: confirm inf >= it)."""
-    forms = [[sp.sympify(expr)]] + [[sp.sympify(a)] for a in alternatives]
+    forms = [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
     neg_target = None if target is None else -_fraction(target)
     opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, neg_target, time_limit, seed)
     upper, best, witness, boxes, converged, reason, empty = _search(forms, _Scalar(-1), box, **opts)
@@ -1582,7 +1592,7 @@ def sup_abs(
     seed: int = 0,
 ) -> Bound:
     """A sound rational upper bound of sup |f| over the set."""
-    forms = [[sp.sympify(expr)]] + [[sp.sympify(a)] for a in alternatives]
+    forms = [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
     opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, target, time_limit, seed)
     return _bound(forms, _Scalar(1, absolute=True), box, **opts)
 
