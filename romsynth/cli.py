@@ -18,6 +18,7 @@ __all__ = ["main"]
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
     from romsynth.describe import describe_filter, describe_model, describe_synthesis
+    from romsynth.limits import report_stage
     from romsynth.model import derive_model
     from romsynth.safety import filter_diagnostics, problem_filter
 
@@ -26,15 +27,18 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     if problem.interface.synthesis is not None:
         from romsynth.synthesis.interface import SynthesisRefusal, synthesize_interface
 
+        report_stage("synthesizing the interface")
         try:
             synthesized = synthesize_interface(problem)
             problem = synthesized.problem
         except SynthesisRefusal as exc:
             refusal = str(exc)
+    report_stage("deriving the model")
     model = derive_model(problem)
     sys.stdout.write(describe_model(model, latex=args.latex))
     if problem.interface.synthesis is not None:
         sys.stdout.write("\n" + describe_synthesis(synthesized, refusal, args.latex))
+    report_stage("deriving the filter")
     rom_filter = problem_filter(problem)
     diagnostics = filter_diagnostics(problem, rom_filter)
     sys.stdout.write("\n" + describe_filter(rom_filter, diagnostics, args.latex))
@@ -44,33 +48,21 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 def _cmd_certify(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from romsynth.limits import run_limited
+    from romsynth.limits import note_output_parent, report_stage
 
     problem = _load_problem(args.problem)  # bad input: exit 2 before any work or file
     out = Path(args.out) if args.out else Path("reports") / problem.name
-    if out.exists() and (
-        not out.is_dir() or (any(out.iterdir()) and not (out / "certificate.json").exists())
-    ):
-        # the output folder is replaced whole: never a folder that is not ours
-        print(
-            f"romsynth: error: --out {out}: exists and is not a romsynth output folder (no "
-            "certificate.json); refusing to replace it. Choose a new or empty folder.",
-            file=sys.stderr,
-        )
-        return EXIT_BAD_INPUT
-    if not args.timeout:
-        return _certify_body(args, problem, out, lambda _stage: None)
-    return run_limited(
-        lambda report: _certify_body(args, problem, out, report),
-        timeout=args.timeout,
-        memory_mb=args.memory,
-        staging_parent=out.resolve().parent,
-    )
+    # the output folder is replaced whole: only a new, empty or owned one (exit 2, no work)
+    _check_out(out, out, args)
+    # the whole command runs in the limited worker (main: _run_bounded), loading included
+    note_output_parent(out.resolve().parent)
+    return _certify_body(args, problem, out, report_stage)
 
 
 def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
     from romsynth.certify import CertifyOptions, certify
     from romsynth.errors import RomsynthError
+    from romsynth.limits import exit_if_orphaned, failure_sentence
     from romsynth.output import OutputFolder
 
     def progress(line: str) -> None:
@@ -90,7 +82,7 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
         black_box = _load_callable(args.interface) if args.interface else None
         certificate = certify(problem, options, progress, black_box=black_box)
         report("writing the output folder")
-        with OutputFolder(out) as folder:
+        with OutputFolder(out, label=_out_label(out, args)) as folder:
             (folder.path / "certificate.json").write_text(certificate.to_json())
             if certificate.status in ("certified", "empirical"):
                 from romsynth.artifacts import write_nominal
@@ -111,11 +103,16 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
             from romsynth.report import write_report
 
             write_report(folder.path, args.problem)
+            exit_if_orphaned()  # the parent died (kill -9): never swap in the folder
             folder.commit()
     except RomsynthError as exc:
         print(f"romsynth: error: {_located(exc, args.problem)}", file=sys.stderr)
         return exc.exit_code
-    except Exception:  # an internal failure: exit 3, with the traceback for a bug report
+    except Exception as exc:  # an internal failure: exit 3, with the traceback for a bug report
+        sentence = failure_sentence(exc)  # out of memory, disk full, overflow: no traceback
+        if sentence is not None:
+            print(f"{sentence}; the output folder was not changed", file=sys.stderr)
+            return EXIT_INTERNAL
         import traceback
 
         traceback.print_exc()
@@ -130,8 +127,27 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
     return EXIT_OK if certificate.status == "certified" else EXIT_NEGATIVE
 
 
+def _out_label(out, args) -> str:
+    return f"--out {out}" if getattr(args, "out", None) else f"the output folder {out}"
+
+
+def _check_out(out, target, args) -> None:
+    """Before any work: refuse (exit 2) an output folder ``out`` that holds the problem
+    file, that romsynth does not own (romsynth.output: new, empty, or exactly its
+    manifest), or where ``target`` (``out`` or the sub-folder written) cannot be written."""
+    from romsynth.output import check_owned, check_writable, refuse_holding
+
+    label = _out_label(out, args)
+    refuse_holding(out, args.problem, label)
+    check_owned(out, label, "replace" if target == out else "write into")
+    check_writable(target, label)
+
+
 def _load_problem(path):
     """Load and validate a problem file (the spec package refuses bad input, exit 2)."""
+    from romsynth.limits import report_stage
+
+    report_stage("loading the problem")
     from romsynth.spec import load_problem
 
     return load_problem(path)
@@ -237,22 +253,27 @@ def _cmd_emit(args: argparse.Namespace) -> int:
     from romsynth.certificate import Certificate
     from romsynth.digest import certificate_digest, check_code_folder
     from romsynth.emit import emit, verify_emitted
+    from romsynth.limits import exit_if_orphaned, note_output_parent, report_stage
     from romsynth.output import OutputFolder
     from romsynth.safety import problem_filter
     from romsynth.sweep import cert_problem
 
     problem = _load_problem(args.problem)
     out = Path(args.out) if args.out else Path("reports") / problem.name
+    note_output_parent(out.resolve())
+    _check_out(out, out / "code", args)  # writes code/ into an owned folder only
     certificate, digest = None, None
     if (out / "certificate.json").exists():
+        report_stage("reading the certificate")
         text = (out / "certificate.json").read_text()
         certificate = Certificate.from_json(text, str(out / "certificate.json"))
         digest = certificate_digest(json.loads(text))  # of the file as it is
         if certificate.problem_sha256 != problem.source.sha256:
             certificate, digest = None, None  # another problem's: emit without V and B
+    report_stage("emitting and checking the controller code")
     concrete = cert_problem(problem)
     rom_filter = problem_filter(concrete)
-    with OutputFolder(out / "code") as folder:
+    with OutputFolder(out / "code", root=out, label=_out_label(out, args)) as folder:
         emitted = emit(
             concrete, rom_filter, folder.path, certificate=certificate, certificate_digest=digest
         )
@@ -260,6 +281,7 @@ def _cmd_emit(args: argparse.Namespace) -> int:
         if check.status == "mismatch":
             print(f"romsynth: error: emitted code mismatch: {check.reason}", file=sys.stderr)
             return EXIT_INTERNAL
+        exit_if_orphaned()
         folder.commit()
     worst = max(check.worst_error.values()) if check.worst_error else 0.0
     print(
@@ -309,10 +331,17 @@ def _print_certificate(certificate, out) -> None:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
+    from romsynth.limits import report_stage
     from romsynth.verify import verify
 
+    def progress(line: str) -> None:
+        print(line)
+        key = line.split("]", 1)[-1].split()  # "  [holds] key detail": the last check
+        report_stage(f"verifying (after the check {key[0]})" if key else "verifying")
+
     print(f"verifying {args.certificate} against {args.problem}")
-    report = verify(args.certificate, args.problem, progress=print)
+    report_stage("reading the certificate and the problem")
+    report = verify(args.certificate, args.problem, progress=progress)
     if report.negative:
         # never exit 0 for a certificate that claims no guarantee
         if report.ok:
@@ -334,6 +363,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from romsynth.limits import exit_if_orphaned, note_output_parent, report_stage
     from romsynth.output import OutputFolder
     from romsynth.sweep import Overrides, run_sweep
 
@@ -342,13 +372,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     start = tuple(_floats(args.start, "--start")) if args.start else None
     overrides = Overrides(None, args.mu, args.epsilon, start, args.horizon)
     progress = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
+    out = Path(args.out) if args.out else Path("reports") / problem.name
+    _check_out(out, out / "data", args)  # writes data/ into an owned folder only
+    note_output_parent(out.resolve())
+    report_stage("simulating")
     try:
         runs = run_sweep(problem, alphas, overrides, progress)
     except ValueError as exc:
         print(f"romsynth: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    out = Path(args.out) if args.out else Path("reports") / problem.name
-    with OutputFolder(out / "data") as folder:
+    report_stage("writing the data folder")
+    with OutputFolder(out / "data", root=out, label=_out_label(out, args)) as folder:
         _keep_other_data(out / "data", folder.path)
         for run in runs:
             t = run.trajectory
@@ -361,6 +395,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             )
         summary = [run.summary() for run in runs]
         (folder.path / "simulate.json").write_text(json.dumps(summary, indent=2) + "\n")
+        exit_if_orphaned()
         folder.commit()
     for run in runs:
         line = run.summary()
@@ -389,8 +424,10 @@ def _keep_other_data(old, new) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from romsynth.limits import report_stage
     from romsynth.report.__main__ import main as report_main
 
+    report_stage("writing the report")
     return report_main([args.folder] + (["--problem", args.problem] if args.problem else []))
 
 
@@ -427,6 +464,7 @@ def _parser() -> argparse.ArgumentParser:
     inspect = sub.add_parser("inspect", help="print what romsynth derives from a problem file")
     inspect.add_argument("problem", help="the problem file (YAML)")
     inspect.add_argument("--latex", action="store_true", help="print LaTeX instead of text")
+    _add_limits(inspect)
     inspect.set_defaults(run=_cmd_inspect)
 
     cert = sub.add_parser("certify", help="certify a problem: simulation function and Theorem 2")
@@ -439,13 +477,7 @@ def _parser() -> argparse.ArgumentParser:
         help="module:function, a trusted Python callable k(x, r, r_ff) -> u for a "
         "black-box interface (empirical route)",
     )
-    cert.add_argument(
-        "--timeout",
-        type=float,
-        default=3600.0,
-        help="time limit in seconds for the whole run (0: none; default 3600)",
-    )
-    cert.add_argument("--memory", type=int, default=8192, help="memory limit in MB (default 8192)")
+    _add_limits(cert)
     cert.add_argument("--no-validate", action="store_true", help="skip validation by simulation")
     cert.add_argument("--starts", type=int, default=24, help="validation starts sampled in W")
     cert.add_argument("--horizon", type=float, default=10.0, help="validation horizon (s)")
@@ -461,21 +493,25 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", help="output folder (default reports/<name>/); writes data/")
     sim.add_argument("--json", action="store_true", help="one JSON line per run")
     sim.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _add_limits(sim)
     sim.set_defaults(run=_cmd_simulate)
 
     emi = sub.add_parser("emit", help="emit and check C99 / Python code for the filter")
     emi.add_argument("problem", help="the problem file (YAML)")
     emi.add_argument("--out", help="folder (default reports/<name>/); writes code/")
+    _add_limits(emi)
     emi.set_defaults(run=_cmd_emit)
 
     rep = sub.add_parser("report", help="(re)write DIR/report.html and report.md from DIR")
     rep.add_argument("folder", help="the certificate folder (DIR/certificate.json)")
     rep.add_argument("--problem", help="the problem file (default: the certificate's)")
+    _add_limits(rep)
     rep.set_defaults(run=_cmd_report)
 
     ver = sub.add_parser("verify", help="re-check a certificate independently (no solver)")
     ver.add_argument("certificate", help="DIR/certificate.json")
     ver.add_argument("problem", help="the problem file it claims to certify")
+    _add_limits(ver)
     ver.set_defaults(run=_cmd_verify)
 
     schema = sub.add_parser("schema", help="print the problem file's JSON Schema")
@@ -488,6 +524,64 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+_MAX_MEMORY_MB = 1 << 40  # RLIMIT_AS in bytes must fit in 64 bits
+
+
+def _timeout_seconds(text: str) -> float:
+    """--timeout: a finite number of seconds >= 0; 0 means no time limit."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if value != value or value in (float("inf"), float("-inf")) or value < 0:
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number of seconds >= 0 (0: no time limit), got {text!r}"
+        )
+    return value
+
+
+def _memory_mb(text: str) -> int:
+    """--memory: a whole number of MB >= 1; 0 means no memory limit."""
+    try:
+        value = int(text.strip())
+    except ValueError:
+        value = -1
+    if not 0 <= value <= _MAX_MEMORY_MB:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of MB between 1 and {_MAX_MEMORY_MB} (0: no memory "
+            f"limit), got {text!r}"
+        )
+    return value
+
+
+def _add_limits(command: argparse.ArgumentParser) -> None:
+    """--timeout and --memory: the whole command, loading included, runs under them."""
+    command.add_argument(
+        "--timeout",
+        type=_timeout_seconds,
+        default=3600.0,
+        help="time limit in seconds for the whole command, loading included (0: none; "
+        "default 3600)",
+    )
+    command.add_argument(
+        "--memory",
+        type=_memory_mb,
+        default=8192,
+        help="memory limit in MB for the whole command (0: none; default 8192)",
+    )
+
+
+def _run_bounded(args: argparse.Namespace) -> int:
+    """Run the command in a worker under --timeout and --memory (romsynth.limits), or in this
+    process when the command has no limits (schema) or both are 0."""
+    timeout, memory = getattr(args, "timeout", 0), getattr(args, "memory", 0)
+    if not timeout and not memory:
+        return _guarded(args)
+    from romsynth.limits import run_limited
+
+    return run_limited(lambda _report: _guarded(args), timeout=timeout, memory_mb=memory)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = _parser()
@@ -495,8 +589,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: 2 for usage errors, 0 for --help
         return int(exc.code or 0)
+    return _run_bounded(args)
+
+
+def _guarded(args: argparse.Namespace) -> int:
+    """Run the command; every failure becomes its exit code and a message (in the worker)."""
+    from romsynth.limits import failure_sentence, report_stage
+
+    report_stage(f"starting {args.command} (importing the libraries)")
     try:
         return args.run(args)
+    except BrokenPipeError:  # the reader of our output went away ("| head"): stop quietly
+        import contextlib
+        import os
+
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+    except SystemExit as exc:  # a usage error found while running (--interface, --alpha)
+        if isinstance(exc.code, str):
+            print(exc.code, file=sys.stderr)
+            return EXIT_BAD_INPUT
+        return int(exc.code or 0)
     except RomsynthError as exc:
         print(f"romsynth: error: {_located(exc, getattr(args, 'problem', None))}", file=sys.stderr)
         return exc.exit_code
@@ -506,7 +620,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RecursionError:
         print("romsynth: error: input too deeply nested", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except Exception:  # an internal failure: exit 3, with the traceback for a bug report
+    except Exception as exc:  # an internal failure: exit 3, with the traceback for a bug report
+        sentence = failure_sentence(exc)  # out of memory, disk full, overflow: no traceback
+        if sentence is not None:
+            print(f"{sentence}; nothing was written", file=sys.stderr)
+            return EXIT_INTERNAL
         import traceback
 
         traceback.print_exc()

@@ -13,6 +13,7 @@ from romsynth.certificate import Certificate
 from romsynth.certify import CertifyOptions, certify
 from romsynth.cli import main
 from romsynth.model import derive_model
+from romsynth.output import OutputFolder
 from romsynth.spec import load_problem, load_problem_text
 from romsynth.synthesis.error_dynamics import error_dynamics
 from romsynth.synthesis.lmi import BoundedRealProgram, check_solution
@@ -228,9 +229,10 @@ def test_cli_writes_the_certificate_and_exits_0(tmp_path, capfd) -> None:
 
 def test_a_failing_run_leaves_the_previous_folder_as_it_was(tmp_path, monkeypatch) -> None:
     out = tmp_path / "di"
-    out.mkdir()
-    (out / "certificate.json").write_text("previous")
-    (out / "old.txt").write_text("old")
+    with OutputFolder(out) as folder:  # a previous run's folder (with its manifest)
+        (folder.path / "certificate.json").write_text("previous")
+        (folder.path / "old.txt").write_text("old")
+        folder.commit()
 
     def boom(*args, **kwargs):
         raise RuntimeError("solver crashed")

@@ -77,7 +77,9 @@ def no_code_or_report(monkeypatch):
 def _certify_cli(tmp_path, capsys, problem=DI) -> tuple[int, str, dict | None]:
     out = tmp_path / "out"
     code = cli.main(
-        ["certify", str(problem), "--out", str(out), "--quiet", "--no-validate", "--timeout", "0"]
+        # no limits: in this process, so the patched solver's calls are seen here
+        ["certify", str(problem), "--out", str(out), "--quiet", "--no-validate", "--timeout", "0",
+         "--memory", "0"]  # fmt: skip
     )
     captured = capsys.readouterr()
     cert = out / "certificate.json"

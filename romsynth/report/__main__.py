@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
+from romsynth.output import FolderRefused, check_owned, check_writable
 from romsynth.report.writer import write_report
 
 
@@ -15,7 +17,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--problem", help="the problem file (default: the certificate's)")
     args = parser.parse_args(argv)
     try:
+        # only into a folder romsynth owns (exactly its manifest), checked before any work
+        check_owned(args.folder, args.folder, "write into")
+        check_writable(Path(args.folder) / "figures", args.folder)
+    except FolderRefused as exc:
+        print(f"romsynth: error: {exc}", file=sys.stderr)
+        return 2
+    try:
         files = write_report(args.folder, args.problem)
+    except FolderRefused as exc:  # changed while the report was built
+        print(f"romsynth: error: {exc}", file=sys.stderr)
+        return 2
     except (OSError, ValueError, TypeError) as exc:
         print(f"romsynth: error: {args.folder}: {exc}", file=sys.stderr)
         return 2

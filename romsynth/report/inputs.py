@@ -150,7 +150,14 @@ def _problem_view(certificate: Certificate, folder: Path, given: str | Path | No
     if found is None:
         reason = f"the problem file {certificate.problem_file} was not found: nothing is typeset"
         return ProblemView(None, None, None, None, None, reason)
-    data = found.read_bytes()
+    from romsynth.errors import ProblemError
+    from romsynth.spec.reading import read_problem_file
+
+    try:
+        data = read_problem_file(found)  # a regular file, bounded, never blocking
+    except ProblemError as exc:
+        reason = f"the problem file {found} could not be read: {exc.message}"
+        return ProblemView(None, None, str(found), None, None, reason)
     digest = hashlib.sha256(data).hexdigest()
     if digest != certificate.problem_sha256:
         reason = (

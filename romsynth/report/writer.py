@@ -6,7 +6,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from romsynth.output import OutputFolder
+from romsynth.digest import file_sha256
+from romsynth.output import MANIFEST, OutputFolder, check_owned, update_manifest
 from romsynth.report.document import SECTIONS, build_document, iter_figures
 from romsynth.report.inputs import load_inputs
 from romsynth.report.render import render_html, render_markdown
@@ -66,19 +67,38 @@ def write_report(folder: str | Path, problem_path: str | Path | None = None) -> 
 
     The output is deterministic: the same inputs give the same bytes (no timestamps other
     than those inside the certificate).
+
+    A folder with a ``romsynth-manifest.json`` is written only while it is exactly its
+    manifest (:class:`romsynth.output.FolderRefused` otherwise), and its manifest is
+    updated for the files written; a folder without one (certify's staging folder, a
+    folder assembled by hand) gets none.
     """
     folder = Path(folder)
+    # a committed folder (it has romsynth's manifest) is written into only while romsynth
+    # owns it, and its manifest is kept true; a folder being built (certify's staging
+    # folder, whose commit writes the manifest) or assembled by hand has none
+    owned = (folder / MANIFEST).is_file()
+    if owned:
+        check_owned(folder, str(folder), "write into")
     inputs = load_inputs(folder, problem_path)
     title, blocks = build_document(inputs)
     figures = iter_figures(blocks)
     drawn = [f for f in figures if f.png is not None]
-    with OutputFolder(folder / "figures") as out:
+    with OutputFolder(folder / "figures", root=folder, owned=owned) as out:
         for f in drawn:
             (out.path / f"{f.name}.png").write_bytes(f.png)
         out.commit()
     html, markdown = folder / "report.html", folder / "report.md"
-    _write_text(html, render_html(title, blocks, SECTIONS))
-    _write_text(markdown, render_markdown(title, blocks))
+    texts = {
+        html: render_html(title, blocks, SECTIONS),
+        markdown: render_markdown(title, blocks),
+    }
+    if owned:
+        check_owned(folder, str(folder), "write into")
+    for path, text in texts.items():
+        _write_text(path, text)
+    if owned:
+        update_manifest(folder, [p.name for p in texts], {p.name: file_sha256(p) for p in texts})
     return ReportFiles(
         html,
         markdown,

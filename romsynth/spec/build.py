@@ -24,6 +24,7 @@ from romsynth.errors import ExpressionError, ProblemError
 from romsynth.spec import schema as S
 from romsynth.spec.expressions import (
     NONSMOOTH_FUNCTIONS,
+    Budget,
     Value,
     check_identifier,
     is_matrix,
@@ -60,11 +61,10 @@ def load_problem(path: str | FsPath) -> Problem:
     ProblemError
         For a file that cannot be read or any invalid content (exit code 2).
     """
+    from romsynth.spec.reading import read_problem_file
+
     file = str(path)
-    try:
-        raw = FsPath(path).read_bytes()
-    except OSError as exc:
-        raise ProblemError(f"cannot read the file: {exc.strerror or exc}", "", file) from None
+    raw = read_problem_file(path)  # a regular file of at most MAX_FILE_BYTES, never blocking
     return load_problem_bytes(raw, file)
 
 
@@ -93,6 +93,9 @@ def load_problem_text(text: str, file: str, source: ProblemSource | None = None)
         raise _convert_validation_error(exc, loaded, file) from None
     problem = _Builder(spec, loaded, file, source).build()
     _refuse_non_doubles(problem, loaded, file)
+    from romsynth.spec.domain import check_domains
+
+    check_domains(problem, loaded, file)  # complex values and zero denominators
     return problem
 
 
@@ -222,6 +225,7 @@ class _Builder:
         self.source = source
         self.names: dict[str, Value] = {}
         self.declared_at: dict[str, str] = {}
+        self.budget = Budget()  # sizes, degrees and inverses, shared by the whole file
 
     # -- errors and parsing ------------------------------------------------------------
     def fail(self, path: FieldPath, message: str) -> ProblemError:
@@ -229,7 +233,7 @@ class _Builder:
 
     def parse(self, text: str, path: FieldPath, names: Mapping[str, Value] | None = None) -> Value:
         try:
-            return parse_expression(text, self.names if names is None else names)
+            return parse_expression(text, self.names if names is None else names, self.budget)
         except ExpressionError as exc:
             raise self.fail(path, str(exc)) from None
 
@@ -260,13 +264,20 @@ class _Builder:
         value = self.scalar(text, path, (), "this value")
         try:
             number = float(value.evalf(30))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, ArithmeticError, RecursionError):
             raise self.fail(path, f"expected a real number, got {value}") from None
         if number != number or number in (float("inf"), float("-inf")):
             raise self.fail(path, f"expected a finite number, got {value}")
         if positive and not number > 0:
             raise self.fail(path, f"expected a positive number, got {value}")
         return value
+
+    def check_size(self, value: Value, path: FieldPath) -> Value:
+        """A vector or matrix given entry by entry is within the limits as a whole."""
+        try:
+            return self.budget.check(value)
+        except ExpressionError as exc:
+            raise self.fail(path, str(exc)) from None
 
     def vector(
         self,
@@ -287,7 +298,7 @@ class _Builder:
         if value is None or value.shape != (length, 1):
             got = "nothing" if value is None else _shape_text(value)
             raise self.fail(path, f"expected a vector of length {length}, got {got}")
-        return value
+        return self.check_size(value, path)
 
     def matrix(
         self,
@@ -318,7 +329,7 @@ class _Builder:
                 f"expected a {shape[0]}x{shape[1]} matrix (a list of {shape[0]} rows of "
                 f"{shape[1]}), got {_shape_text(value)}",
             )
-        return value
+        return self.check_size(value, path)
 
     # -- names ---------------------------------------------------------------------------
     def declare(self, name: str, path: FieldPath, value: Value) -> None:
@@ -393,6 +404,7 @@ class _Builder:
     def build_definitions(self) -> None:
         for name, raw in self.spec.definitions.items():
             path = ("definitions", name)
+            self.budget.inverse_depth = 0  # the symbolic inverses nested in this definition
             if isinstance(raw, str):
                 value = self.parse(raw, path)
             elif raw and all(isinstance(row, list) for row in raw):
@@ -401,7 +413,9 @@ class _Builder:
                 value = self.vector(raw, path, len(raw), self.all_symbols(), name)
             else:
                 raise self.fail(path, "expected an expression, a list (vector) or list of rows")
+            self.check_size(value, path)
             self.declare(name, path, value)
+            self.budget.name_inverse_depth[name] = self.budget.inverse_depth
 
     def all_symbols(self) -> tuple[sp.Symbol, ...]:
         return tuple(v for v in self.names.values() if isinstance(v, sp.Symbol))

@@ -18,12 +18,23 @@ Limits: :data:`MAX_TEXT` characters, :data:`MAX_NODES` syntax-tree nodes, nestin
 :data:`MAX_DEPTH`, integer exponents up to :data:`MAX_EXPONENT` in magnitude, numeric
 literals of at most :data:`MAX_LITERAL` characters with decimal exponents up to
 :data:`MAX_DECIMAL_EXPONENT`, and no exact number with more than :data:`MAX_DIGITS` digits.
+
+The *built* expression is bounded too, while it is built (every operator, call and name
+is measured as its value is formed, before the next operation runs): at most
+:data:`MAX_SIZE` nodes counted as a tree (a definition used twice counts twice: sympy
+shares it in memory, but every later traversal walks it twice), a total polynomial degree
+of at most :data:`MAX_DEGREE` (an upper bound computed node by node: deg(a*b) <= deg a +
+deg b, deg(a**q) <= |q| deg a, a function of a non-constant argument counts as degree 1),
+every exact number it contains below :data:`MAX_DIGITS` digits, and symbolic matrix
+inverses nested at most :data:`MAX_INVERSE_NESTING` deep and at most
+:data:`MAX_INVERSES` in one file (a :class:`Budget` shared by the file's expressions).
 """
 
 from __future__ import annotations
 
 import ast
 import keyword
+import math
 import re
 from collections.abc import Callable, Mapping
 from fractions import Fraction
@@ -44,6 +55,13 @@ __all__ = [
     "MAX_NODES",
     "MAX_DEPTH",
     "MAX_EXPONENT",
+    "MAX_SIZE",
+    "MAX_DEGREE",
+    "MAX_DIGITS",
+    "MAX_INVERSES",
+    "MAX_INVERSE_NESTING",
+    "MAX_SIMPLIFY_OPS",
+    "Budget",
 ]
 
 Value = sp.Expr | sp.ImmutableMatrix
@@ -56,6 +74,21 @@ MAX_LITERAL = 40
 MAX_DECIMAL_EXPONENT = 300
 MAX_DIGITS = 400
 MAX_INVERSE_SIZE = 4
+MAX_SIZE = 20_000
+"""Nodes of a built expression (or all entries of a matrix), counted as a tree."""
+MAX_DEGREE = 64
+"""Upper bound of the total polynomial degree of a built expression (see the module doc)."""
+MAX_INVERSES = 8
+"""Symbolic matrix inverses (``inv`` of a matrix with symbols) in one problem file."""
+MAX_INVERSE_NESTING = 1
+"""Symbolic inverses nested in one another (through definitions too): 1 means none."""
+MAX_SIMPLIFY_OPS = 600
+"""sympy's ``simplify`` only runs on expressions of at most this many operations."""
+MAX_INVERSE_SIMPLIFY_OPS = 100
+"""inv() simplifies the determinant only up to this many operations (trigonometric
+simplification of a larger symbolic determinant takes tens of seconds)."""
+
+_DIGIT_BOUND = 10**MAX_DIGITS
 
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _LEADING_ZERO = re.compile(r"(?<![\w.])0\d")
@@ -140,7 +173,119 @@ def check_identifier(name: object) -> str:
     return name
 
 
-def parse_expression(text: object, names: Mapping[str, Value]) -> Value:
+class Budget:
+    """The measures of one problem file's expressions, shared while they are built.
+
+    :meth:`measure` gives a value's tree size and degree bound; every node is measured
+    once (a memo keyed by the node itself, kept alive), so measuring a value built from
+    measured parts costs only its new nodes, whatever its size as a tree. The inverse
+    counters track symbolic ``inv`` calls across the file and their nesting through
+    definitions (:attr:`name_inverse_depth`, filled by the loader).
+    """
+
+    def __init__(self) -> None:
+        self._memo: dict[int, tuple[object, int, int]] = {}
+        self.inverses = 0
+        self.inverse_depth = 0
+        self.name_inverse_depth: dict[str, int] = {}
+
+    def measure(self, value: Value) -> tuple[int, int]:
+        """(nodes as a tree, degree bound) of a value; a matrix sums sizes, maxes degrees.
+
+        Raises
+        ------
+        ExpressionError
+            When an exact number in it has more than :data:`MAX_DIGITS` digits.
+        """
+        if is_matrix(value):
+            size = degree = 0
+            for entry in value:
+                s, d = self._scalar(entry)
+                size += s
+                degree = max(degree, d)
+            return size, degree
+        return self._scalar(value)
+
+    def check(self, value: Value) -> Value:
+        """``value`` when it is within :data:`MAX_SIZE` and :data:`MAX_DEGREE`."""
+        size, degree = self.measure(value)
+        if size > MAX_SIZE:
+            raise ExpressionError(
+                f"the expression grows to {size} nodes (definitions expanded), more than the "
+                f"limit of {MAX_SIZE}"
+            )
+        if degree > MAX_DEGREE:
+            raise ExpressionError(
+                f"the expression's polynomial degree may reach {degree}, more than the limit "
+                f"of {MAX_DEGREE}"
+            )
+        return value
+
+    def _scalar(self, expr: object) -> tuple[int, int]:
+        memo = self._memo
+        hit = memo.get(id(expr))
+        if hit is not None:
+            return hit[1], hit[2]
+        if not isinstance(expr, sp.Basic):
+            raise ExpressionError(f"unexpected value of type {type(expr).__name__}")
+        stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
+        while stack:
+            node, ready = stack.pop()
+            if id(node) in memo:
+                continue
+            if not ready:
+                stack.append((node, True))
+                stack.extend((a, False) for a in node.args if id(a) not in memo)
+                continue
+            memo[id(node)] = (node, *self._node(node))
+        hit = memo[id(expr)]
+        return hit[1], hit[2]
+
+    def _node(self, node: sp.Basic) -> tuple[int, int]:
+        args = node.args
+        if not args:
+            if isinstance(node, sp.Rational):
+                if abs(node.p) >= _DIGIT_BOUND or node.q >= _DIGIT_BOUND:
+                    raise ExpressionError(f"an exact number with more than {MAX_DIGITS} digits")
+                return 1, 0
+            return 1, (1 if isinstance(node, sp.Symbol) else 0)
+        parts = [self._memo[id(a)] for a in args]
+        size = 1 + sum(p[1] for p in parts)
+        degrees = [p[2] for p in parts]
+        if isinstance(node, sp.Add):
+            degree = max(degrees)
+        elif isinstance(node, sp.Mul):
+            degree = sum(degrees)
+        elif isinstance(node, sp.Pow) and isinstance(args[1], sp.Rational):
+            q = args[1]
+            degree = -(-abs(q.p) * degrees[0] // q.q)  # ceil(|q| deg(base))
+        else:  # a function, a symbolic power: a new generator of degree 1 (0 if constant)
+            degree = 1 if max(degrees) else 0
+        return size, degree
+
+
+def parse_expression(
+    text: object, names: Mapping[str, Value], budget: Budget | None = None
+) -> Value:
+    """Parse expression text into a sympy expression or immutable matrix.
+
+    ``budget`` carries the measures shared by one file's expressions (a fresh one when
+    omitted). Every exception of the computation (an int-to-str conversion limit, an
+    overflow, a recursion limit) is an :class:`ExpressionError`, never a traceback.
+    """
+    try:
+        return _parse_expression(text, names, budget or Budget())
+    except ExpressionError:
+        raise
+    except RecursionError:
+        raise ExpressionError("expression too deeply nested or too large to build") from None
+    except (ValueError, TypeError, ArithmeticError) as exc:
+        detail = str(exc)
+        detail = detail if len(detail) <= 100 else detail[:97] + "..."
+        raise ExpressionError(f"the expression cannot be built exactly ({detail})") from None
+
+
+def _parse_expression(text: object, names: Mapping[str, Value], budget: Budget) -> Value:
     """Parse expression text into a sympy expression or immutable matrix.
 
     Parameters
@@ -185,7 +330,7 @@ def parse_expression(text: object, names: Mapping[str, Value]) -> Value:
     count = sum(1 for _ in ast.walk(tree))
     if count > MAX_NODES:
         raise ExpressionError(f"expression has {count} syntax nodes, more than {MAX_NODES}")
-    renderer = _Renderer(source, names)
+    renderer = _Renderer(source, names, budget)
     value = renderer.render(tree.body, 0)
     if value.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
         raise ExpressionError("the expression is not finite (a division by zero?)")
@@ -206,9 +351,17 @@ def _check_bracket_depth(source: str) -> None:
 
 def _check_number_sizes(value: Value) -> None:
     atoms = value.atoms(sp.Rational) if hasattr(value, "atoms") else set()
-    for atom in atoms:
-        if max(len(str(abs(atom.p))), len(str(atom.q))) > MAX_DIGITS:
+    for atom in atoms:  # integer comparisons: no int-to-str conversion of a huge number
+        if abs(atom.p) >= _DIGIT_BOUND or atom.q >= _DIGIT_BOUND:
             raise ExpressionError(f"an exact number with more than {MAX_DIGITS} digits")
+
+
+def _digits(n: int) -> int:
+    """Decimal digits of ``abs(n)`` (an upper bound for huge numbers, without str())."""
+    n = abs(n)
+    if n < _DIGIT_BOUND:
+        return len(str(n))
+    return n.bit_length() * 30103 // 100000 + 1
 
 
 def is_matrix(value: object) -> bool:
@@ -218,9 +371,10 @@ def is_matrix(value: object) -> bool:
 class _Renderer:
     """One method per allowed ``ast`` node type; everything else is refused."""
 
-    def __init__(self, source: str, names: Mapping[str, Value]) -> None:
+    def __init__(self, source: str, names: Mapping[str, Value], budget: Budget) -> None:
         self.source = source
         self.names = names
+        self.budget = budget
 
     def render(self, node: ast.AST, depth: int) -> Value:
         if depth > MAX_DEPTH:
@@ -228,7 +382,7 @@ class _Renderer:
         method = getattr(self, "_" + type(node).__name__, None)
         if method is None:
             raise ExpressionError(_refusal(node))
-        return method(node, depth + 1)
+        return self.budget.check(method(node, depth + 1))  # measured as it is formed
 
     # -- leaves -------------------------------------------------------------------
     def _Constant(self, node: ast.Constant, depth: int) -> Value:  # noqa: N802
@@ -247,6 +401,8 @@ class _Renderer:
         if name not in self.names:
             known = ", ".join(sorted(self.names)) or "none"
             raise ExpressionError(f"undeclared name {name!r} (declared here: {known})")
+        nested = self.budget.name_inverse_depth.get(name, 0)
+        self.budget.inverse_depth = max(self.budget.inverse_depth, nested)
         return self.names[name]
 
     # -- operators ------------------------------------------------------------------
@@ -280,18 +436,21 @@ class _Renderer:
 
     def _binary(self, op_node: ast.operator, left: Value, right_node: ast.AST, depth: int) -> Value:
         right = self.render(right_node, depth)
+        return self.budget.check(self._combine(op_node, left, right))
+
+    def _combine(self, op_node: ast.operator, left: Value, right: Value) -> Value:
         op = type(op_node)
         if op is ast.Add or op is ast.Sub:
             _same_shape(left, right, "+" if op is ast.Add else "-")
             return left + right if op is ast.Add else left - right
         if op is ast.Mult or op is ast.MatMult:
-            return _multiply(left, right, op is ast.MatMult)
+            return _multiply(left, right, op is ast.MatMult, self.budget)
         if op is ast.Div:
             if is_matrix(right):
                 raise ExpressionError("division by a matrix: use inv(...)")
             return left / right
         if op is ast.Pow:
-            return _power(left, right)
+            return _power(left, right, self.budget)
         raise ExpressionError(_refusal(op_node))
 
     # -- calls ------------------------------------------------------------------------
@@ -309,7 +468,11 @@ class _Renderer:
         if name in MATRIX_FUNCTIONS:
             if name in ("entry", "eye", "zeros"):
                 return _index_call(name, node.args, self, depth)
+            if name == "inv":
+                return self._inverse(node, depth)
             args = [self.render(arg, depth) for arg in node.args]
+            if name == "det" and len(args) == 1:
+                _check_det_size(args[0], self.budget, "det")
             return _matrix_call(name, args)
         if name in self.names:
             raise ExpressionError(f"{name!r} is a declared value, not a function")
@@ -317,6 +480,54 @@ class _Renderer:
             f"unknown function {name!r} (allowed: "
             + ", ".join(sorted(SCALAR_FUNCTIONS) + sorted(MATRIX_FUNCTIONS))
             + ")"
+        )
+
+    def _inverse(self, node: ast.Call, depth: int) -> Value:
+        """inv(M): symbolic inverses are counted and their nesting capped before any work."""
+        budget = self.budget
+        outer = budget.inverse_depth
+        budget.inverse_depth = 0
+        args = [self.render(arg, depth) for arg in node.args]
+        inner = budget.inverse_depth
+        m = _square(_one(args, "inv"), "inv")
+        if m.shape[0] > MAX_INVERSE_SIZE:
+            raise ExpressionError(
+                f"inv() only of matrices up to {MAX_INVERSE_SIZE}x{MAX_INVERSE_SIZE}"
+            )
+        level = inner
+        if m.free_symbols:
+            level += 1
+            if level > MAX_INVERSE_NESTING:
+                raise ExpressionError(
+                    f"inv() of a symbolic matrix that already contains a symbolic inverse "
+                    f"(nesting depth {level}, limit {MAX_INVERSE_NESTING}): the entries would "
+                    "grow without bound"
+                )
+            budget.inverses += 1
+            if budget.inverses > MAX_INVERSES:
+                raise ExpressionError(
+                    f"more than {MAX_INVERSES} inverses of symbolic matrices in the problem file"
+                )
+        budget.inverse_depth = max(outer, level)
+        _check_det_size(m, budget, "inv", adjugate=True)
+        return _inv_of(m)
+
+
+def _check_det_size(m: Value, budget: Budget, name: str, adjugate: bool = False) -> None:
+    """Refuse a det/inv whose expanded result would exceed MAX_SIZE, before computing it."""
+    m = _square(m, name)
+    n = m.shape[0]
+    if n > MAX_INVERSE_SIZE:
+        raise ExpressionError(
+            f"{name}() only of matrices up to {MAX_INVERSE_SIZE}x{MAX_INVERSE_SIZE}"
+        )
+    largest = max(budget.measure(entry)[0] for entry in m) + 1
+    det = math.factorial(n) * n * largest
+    predicted = det * (n * n + 1) if adjugate else det  # every entry of adj(M)/det(M)
+    if m.free_symbols and predicted > MAX_SIZE:
+        raise ExpressionError(
+            f"{name}() of this {n}x{n} symbolic matrix may grow to {predicted} nodes, more "
+            f"than the limit of {MAX_SIZE}"
         )
 
 
@@ -385,28 +596,58 @@ def _same_shape(left: Value, right: Value, op: str) -> None:
         raise ExpressionError(f"'{op}' between shapes {left.shape} and {right.shape}")
 
 
-def _multiply(left: Value, right: Value, matmul: bool) -> Value:
+def _multiply(left: Value, right: Value, matmul: bool, budget: Budget) -> Value:
     if is_matrix(left) and is_matrix(right):
         if left.shape[1] != right.shape[0]:
             raise ExpressionError(f"matrix product of shapes {left.shape} and {right.shape}")
+        rows, inner = left.shape
+        cols = right.shape[1]
+        predicted = (
+            rows * cols * 2 * inner
+            + cols * budget.measure(left)[0]
+            + rows * budget.measure(right)[0]
+        )
+        if predicted > MAX_SIZE:
+            raise ExpressionError(
+                f"the matrix product may grow to {predicted} nodes, more than the limit of "
+                f"{MAX_SIZE}"
+            )
         return sp.ImmutableMatrix(left * right)
     if matmul:
         raise ExpressionError("'@' needs two matrices")
     return left * right
 
 
-def _power(base: Value, exponent: Value) -> Value:
+def _power(base: Value, exponent: Value, budget: Budget) -> Value:
     if is_matrix(base) or is_matrix(exponent):
         raise ExpressionError("powers of matrices are not allowed")
     if exponent.is_number:
         if exponent.is_real is False:
             raise ExpressionError("complex exponent")
-        if abs(float(exponent)) > MAX_EXPONENT:
-            raise ExpressionError(f"exponent {exponent} larger than {MAX_EXPONENT} in magnitude")
+        if exponent.is_Rational:
+            too_large = abs(exponent) > MAX_EXPONENT  # exact: no float of a huge number
+        else:
+            try:
+                too_large = not abs(float(exponent)) <= MAX_EXPONENT
+            except (TypeError, ValueError, OverflowError):
+                raise ExpressionError("the exponent has no finite real value") from None
+        if too_large:
+            raise ExpressionError(f"exponent larger than {MAX_EXPONENT} in magnitude")
+        if exponent.is_Rational:
+            degree = budget.measure(base)[1]
+            predicted = -(-abs(exponent.p) * degree // exponent.q)
+            if predicted > MAX_DEGREE:
+                raise ExpressionError(
+                    f"the power's polynomial degree may reach {predicted}, more than the limit "
+                    f"of {MAX_DEGREE}"
+                )
     if base.is_number and exponent.is_number and base.is_Rational and exponent.is_Integer:
-        digits = max(len(str(abs(base.p))), len(str(base.q)))
+        digits = max(_digits(base.p), _digits(base.q))
         if digits * abs(int(exponent)) > MAX_DIGITS:
-            raise ExpressionError(f"the number {base}**{exponent} would be too large")
+            raise ExpressionError(
+                f"the number raised to the power {exponent} would have more than {MAX_DIGITS} "
+                "digits"
+            )
     if base == 0 and exponent.is_number and exponent.is_negative:
         raise ExpressionError("zero raised to a negative power")
     return base**exponent
@@ -499,17 +740,27 @@ def _inv(args: list[Value]) -> Value:
     m = _square(_one(args, "inv"), "inv")
     if m.shape[0] > MAX_INVERSE_SIZE:
         raise ExpressionError(f"inv() only of matrices up to {MAX_INVERSE_SIZE}x{MAX_INVERSE_SIZE}")
-    det = sp.simplify(m.det())
-    if det == 0:
+    return _inv_of(m)
+
+
+def _inv_of(m: sp.ImmutableMatrix) -> Value:
+    # Laplace expansion from 3x3 on: its size is the one _check_det_size predicts, where
+    # sympy's default (Bareiss, cancelling at each step) takes seconds on symbolic entries
+    method = "bareiss" if m.shape[0] <= 2 else "laplace"
+    det = m.det(method=method)
+    if det != 0 and sp.count_ops(det) <= MAX_INVERSE_SIMPLIFY_OPS:
+        det = sp.simplify(det)
+    if det == 0 or det.is_zero:
         raise ExpressionError("inv() of a singular matrix (determinant is zero)")
-    return sp.ImmutableMatrix(m.adjugate() / det)
+    adjugate = m.adjugate() if m.shape[0] <= 2 else m.adjugate(method="laplace")
+    return sp.ImmutableMatrix(adjugate / det)
 
 
 def _det(args: list[Value]) -> Value:
     m = _square(_one(args, "det"), "det")
     if m.shape[0] > MAX_INVERSE_SIZE:
         raise ExpressionError(f"det() only of matrices up to {MAX_INVERSE_SIZE}x{MAX_INVERSE_SIZE}")
-    return m.det()
+    return m.det() if m.shape[0] <= 2 else m.det(method="laplace")
 
 
 def _dot(args: list[Value]) -> Value:

@@ -154,10 +154,9 @@ def verify(
     """
     progress = progress or (lambda _line: None)
     cert = _read_certificate(certificate_path)
-    try:
-        raw = Path(problem_path).read_bytes()
-    except OSError as exc:
-        raise ProblemError(f"cannot read the file: {exc.strerror}", "", str(problem_path)) from None
+    from romsynth.spec.reading import read_problem_file
+
+    raw = read_problem_file(problem_path)  # regular file, bounded, never blocking
     checker = _Checker(cert, raw, str(problem_path), progress)
     checker.certificate_path = Path(certificate_path)
     with contextlib.suppress(_Failed):  # a failed check that later ones depend on
