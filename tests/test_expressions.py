@@ -51,7 +51,7 @@ def expressions(depth: int = 4):
             lambda t: (f"({t[1][0]}) {t[0]} ({t[2][0]})", _apply(t[0], t[1][1], t[2][1]))
         )
         power = st.tuples(children, st.integers(-3, 4)).map(
-            lambda t: (f"({t[0][0]})**({t[1]})", t[0][1] ** sp.Integer(t[1]))
+            lambda t: (f"({t[0][0]})**({t[1]})", _power(t[0][1], t[1]))
         )
         negate = children.map(lambda t: (f"-({t[0]})", -t[1]))
         call = st.tuples(st.sampled_from(sorted(UNARY)), children).map(
@@ -63,6 +63,14 @@ def expressions(depth: int = 4):
         return st.one_of(binary, power, negate, call, atan2)
 
     return st.recursive(leaves, extend, max_leaves=12)
+
+
+def _power(base, n: int):
+    """base**n, undefined (nan) when the base is: sympy's zoo**0 = nan**0 = 1 would hide a
+    division by zero that the parser refuses."""
+    if base.has(sp.zoo, sp.nan) or (base == 0 and n < 0):
+        return sp.nan
+    return base ** sp.Integer(n)
 
 
 def _apply(op, left, right):
