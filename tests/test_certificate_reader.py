@@ -258,6 +258,10 @@ def test_a_fifo_is_refused_without_hanging(tmp_path, capsys) -> None:
     _assert_bad(*result[0], "not a regular file", path)
 
 
+def test_dev_zero_is_refused_without_reading(capsys) -> None:
+    _assert_bad(*_verify(capsys, Path("/dev/zero")), "not a regular file", Path("/dev/zero"))
+
+
 def test_a_huge_file_is_refused_before_it_is_read(tmp_path, capsys) -> None:
     path = tmp_path / "certificate.json"
     with open(path, "wb") as f:  # sparse: fast and takes no disk
