@@ -1,7 +1,8 @@
 """Time a closed-loop simulation of every shipped problem (issue: simulation; target < 10 s).
 
 Run by hand: ``python benchmarks/simulate_timing.py [--quick]``. Writes
-``benchmarks/results/simulate_timing.json`` with the machine, the versions and the median
+``benchmarks/results/simulate_timing.json`` (``--quick``: ``benchmarks/results/quick/``,
+not committed) with the machine, the versions and the median
 of several runs per problem (build of the compiled closed loop and one 10 s simulation
 from the declared start; the certify run of ``romsynth simulate`` is timed elsewhere).
 """
@@ -21,6 +22,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "results" / "simulate_timing.json"
+QUICK_OUT = ROOT / "benchmarks" / "results" / "quick" / "simulate_timing.json"
 sys.path.insert(0, str(ROOT))
 
 from romsynth.safety import problem_filter  # noqa: E402
@@ -55,8 +57,11 @@ def time_problem(path: Path, repeats: int, horizon: float) -> dict[str, object]:
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="one run each (CI smoke test)")
-    parser.add_argument("--out", type=Path, default=OUT, help=f"JSON file (default {OUT})")
+    parser.add_argument(
+        "--out", type=Path, help=f"JSON file (default {OUT}; with --quick {QUICK_OUT})"
+    )
     args = parser.parse_args()
+    args.out = args.out or (QUICK_OUT if args.quick else OUT)  # a smoke test commits nothing
     repeats = 1 if args.quick else 5
     rows = [time_problem(p, repeats, 10.0) for p in sorted((ROOT / "problems").glob("*.yaml"))]
     result = {
