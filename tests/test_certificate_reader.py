@@ -458,7 +458,8 @@ def test_schema_command_prints_the_certificate_schema(capsys) -> None:
 
 
 def test_the_json_schema_accepts_the_real_certificate(real) -> None:
-    jsonschema = pytest.importorskip("jsonschema")
+    import jsonschema  # a dev dependency: this test never skips
+
     jsonschema.validate(real[0], certificate_json_schema())
     bad = dict(real[0], extra=1)
     with pytest.raises(jsonschema.ValidationError):

@@ -249,6 +249,14 @@ def _derived(problem) -> SymbolicModel:
     return derive_model(problem)
 
 
+@functools.lru_cache(maxsize=16)
+def _filter_of(problem):
+    """The problem's ROM filter, built once per problem (the bounds and the start use it)."""
+    from romsynth.safety import problem_filter
+
+    return problem_filter(problem)
+
+
 def _run_negative(ck: _Checker) -> None:
     """A not-certified certificate: re-establish what its negative verdict rests on.
 
@@ -1202,7 +1210,6 @@ class _Claims:
 
 
 def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims:
-    from romsynth.safety import problem_filter
     from romsynth.verify.enclose import enclosing_interval, inf, sup_norm, sup_spectral_norm
 
     p = model.problem
@@ -1212,7 +1219,7 @@ def _check_bounds(ck: _Checker, model: SymbolicModel, dyn: _Dynamics) -> _Claims
         for s, lo, hi in zip(ws.symbols, ws.lower, ws.upper, strict=True)
     }
     cbar = ck.constant("cbar")
-    rom_filter = problem_filter(p)
+    rom_filter = _filter_of(p)
     region = (rom_filter.h, sp.Rational(cbar.numerator, cbar.denominator))
     budget = {"time_limit": VERIFY_TIME, "max_boxes": VERIFY_BOXES, "rel_tol": 1e-3}
     jacobians = [sp.ImmutableMatrix(J) for J in rom_filter.jacobian_forms]
@@ -1601,7 +1608,6 @@ def _sqrt_lower(value: Fraction) -> Fraction:
 
 # ------------------------------------------------------------------------ start, domain
 def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat) -> None:
-    from romsynth.safety import problem_filter
     from romsynth.verify.enclose import enclosing_interval, inf, sup
 
     p = model.problem
@@ -1614,7 +1620,7 @@ def _check_start(ck: _Checker, model: SymbolicModel, dyn: _Dynamics, P: fmpq_mat
         enclosing_interval(lo)[1] <= a and b <= enclosing_interval(hi)[0]
         for (a, b), lo, hi in zip(y0, ws.lower, ws.upper, strict=True)
     )
-    rom_filter = problem_filter(p)
+    rom_filter = _filter_of(p)
     r0 = dict(zip(p.interface.reference, rom_filter.kappa, strict=True))
     z0 = sp.Matrix([e.subs(x0).subs(r0) for e in dyn.T])
     P_sym = sp.Matrix(

@@ -1514,6 +1514,11 @@ def _bound(forms, objective, box, **kw) -> Bound:
     return Bound(upper, best, witness, boxes, converged, reason, empty)
 
 
+def _scalar_forms(expr: object, alternatives: Sequence[object]) -> list[list[sp.Basic]]:
+    """The main form and its identical alternatives, one expression each."""
+    return [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
+
+
 def _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, target, time_limit, seed) -> dict:
     return {
         "region": region,
@@ -1542,7 +1547,7 @@ def sup(
     seed: int = 0,
 ) -> Bound:
     """A sound rational upper bound of sup f over the set (box, region, ellipsoid)."""
-    forms = [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
+    forms = _scalar_forms(expr, alternatives)
     opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, target, time_limit, seed)
     return _bound(forms, _Scalar(1), box, **opts)
 
@@ -1562,7 +1567,7 @@ def inf(
     seed: int = 0,
 ) -> LowerBound:
     """A sound rational lower bound of inf f over the set (``target``: confirm inf >= it)."""
-    forms = [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
+    forms = _scalar_forms(expr, alternatives)
     neg_target = None if target is None else -_fraction(target)
     opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, neg_target, time_limit, seed)
     upper, best, witness, boxes, converged, reason, empty = _search(forms, _Scalar(-1), box, **opts)
@@ -1592,7 +1597,7 @@ def sup_abs(
     seed: int = 0,
 ) -> Bound:
     """A sound rational upper bound of sup |f| over the set."""
-    forms = [[_expr(expr)]] + [[_expr(a)] for a in alternatives]
+    forms = _scalar_forms(expr, alternatives)
     opts = _options(region, ellipsoid, max_boxes, rel_tol, abs_tol, target, time_limit, seed)
     return _bound(forms, _Scalar(1, absolute=True), box, **opts)
 
