@@ -6,7 +6,7 @@
 
 For problems/current_drift.yaml and problems/hopper_linear.yaml this reproduces the bounds
 of certify's region stage exactly: it builds the filter and the error dynamics as certify
-does and calls ``romsynth.certify._bounds`` (the function certify calls for each region
+does and calls ``romsynth.pipeline.certify._bounds`` (the function certify calls for each region
 candidate Y_cbar) with certify's budget, recording every call that ``_bounds`` makes into
 ``romsynth.bounds`` (the objective, its forms and its region are certify's own). The
 cbar values are the region candidates of a certify run of each problem. For each bound it
@@ -89,11 +89,11 @@ def _row(name: str, res, seconds: float, cpu: float) -> dict[str, object]:
 
 
 def bounds_rows(problem_name: str, cbars, boxes: int, time_limit: float) -> list[dict]:
-    from romsynth import certify as cy
-    from romsynth.model import derive_model
-    from romsynth.safety import problem_filter
+    from romsynth.filters.problem import problem_filter
+    from romsynth.model.error_dynamics import error_dynamics
+    from romsynth.model.symbolic import derive_model
+    from romsynth.pipeline import certify as cy
     from romsynth.spec import load_problem
-    from romsynth.synthesis.error_dynamics import error_dynamics
 
     problem = load_problem(ROOT / "problems" / f"{problem_name}.yaml")
     problem, _, _ = cy._interface(problem)
@@ -139,7 +139,7 @@ def main() -> int:
     parser.add_argument("--problem", action="append", help="only this problem (repeatable)")
     parser.add_argument("--json", help="also write the rows to this JSON file")
     args = parser.parse_args()
-    from romsynth.certify import CertifyOptions
+    from romsynth.pipeline.certify import CertifyOptions
 
     defaults = CertifyOptions()
     boxes = args.boxes or (QUICK_BOXES if args.quick else defaults.bound_boxes)

@@ -320,7 +320,7 @@ def _machine() -> dict[str, str]:
 def _emitted_rows(kind: str, work: Path, calls: int, verify: bool) -> tuple[list[dict], object]:
     from romsynth.emit import emit
     from romsynth.emit.check import verify_emitted
-    from romsynth.safety import problem_filter
+    from romsynth.filters.problem import problem_filter
 
     problem = _problem(kind)
     rom_filter = problem_filter(problem)

@@ -26,7 +26,7 @@ counts as validation), the rest of the run to "other" (glue: argument handling, 
 certificate.json, printing). In the CLI run the hooks are installed by an import hook as each
 module is first imported, so lazy imports (cvxpy in synthesis, matplotlib in the report) are
 paid by the stage that triggers them, as in a plain ``romsynth`` run; "startup" is the
-interpreter's start and the import of ``romsynth.certify`` (sympy, numpy and the pipeline).
+interpreter's start and the import of ``romsynth.pipeline.certify`` (sympy, numpy and the pipeline).
 A missing hook target (a refactored stage function) is reported, not fatal.
 
 This module imports only the standard library at the top: the CLI driver loads it in the
@@ -74,18 +74,18 @@ STAGES = (
 # (module, attribute, stage). The outermost active hook owns the time.
 HOOKS = (
     ("romsynth.cli", "_load_problem", "parse"),
-    ("romsynth.certify", "_interface", "symbolic"),
-    ("romsynth.certify", "derive_model", "symbolic"),
-    ("romsynth.certify", "_error_dynamics", "symbolic"),
-    ("romsynth.safety", "problem_filter", "filter"),
-    ("romsynth.certify", "_stability", "synthesis"),
-    ("romsynth.certify", "_sweep", "synthesis"),
-    ("romsynth.certify", "_empirical", "synthesis"),
-    ("romsynth.certify", "_sector", "bounds"),
-    ("romsynth.certify", "_conclude", "bounds"),
-    ("romsynth.certify", "_validated", "validation"),
+    ("romsynth.pipeline.certify", "_interface", "symbolic"),
+    ("romsynth.pipeline.certify", "derive_model", "symbolic"),
+    ("romsynth.pipeline.certify", "_error_dynamics", "symbolic"),
+    ("romsynth.filters.problem", "problem_filter", "filter"),
+    ("romsynth.pipeline.certify", "_stability", "synthesis"),
+    ("romsynth.pipeline.certify", "_sweep", "synthesis"),
+    ("romsynth.pipeline.certify", "_empirical", "synthesis"),
+    ("romsynth.pipeline.certify", "_sector", "bounds"),
+    ("romsynth.pipeline.certify", "_conclude", "bounds"),
+    ("romsynth.pipeline.certify", "_validated", "validation"),
     ("romsynth.cli", "_emit_into", "code"),
-    ("romsynth.artifacts", "write_nominal", "report"),
+    ("romsynth.validation.nominal", "write_nominal", "report"),
     ("romsynth.report", "write_report", "report"),
 )
 # hopper_linear certifies in minutes: fewer repeats in the full run, skipped in --quick
@@ -216,7 +216,7 @@ def hooked(recorder: Recorder):
 
 class _PatchFinder(importlib.abc.MetaPathFinder):
     """Patches each hooked module right after its first import (the CLI driver); the import
-    of ``romsynth.certify`` itself is recorded as startup."""
+    of ``romsynth.pipeline.certify`` itself is recorded as startup."""
 
     def __init__(self, recorder: Recorder):
         self.recorder = recorder
@@ -238,7 +238,7 @@ class _PatchFinder(importlib.abc.MetaPathFinder):
         original = loader.exec_module
 
         def exec_module(module):
-            timed = name == "romsynth.certify"
+            timed = name == "romsynth.pipeline.certify"
             if timed:
                 recorder.emit("enter", "startup")
             try:
@@ -290,7 +290,7 @@ def _route(path: Path) -> str | None:
 
 def certify_inprocess(path: Path, repeats: int, quick: bool) -> dict[str, object]:
     """certify() in this process (validation off), stage sums per run, medians."""
-    from romsynth.certify import CertifyOptions, certify
+    from romsynth.pipeline.certify import CertifyOptions, certify
     from romsynth.spec import load_problem
 
     runs, status, certificate = [], None, None
@@ -404,7 +404,7 @@ def lmi_scaling(dims: list[int], samples: int) -> list[dict[str, object]]:
     import numpy as np
     from scipy.linalg import solve_continuous_lyapunov
 
-    from romsynth.synthesis.lmi import BoundedRealProgram, decay_grid, max_decay
+    from romsynth.routes.lmi import BoundedRealProgram, decay_grid, max_decay
 
     rng = np.random.default_rng(0)
     rows = []
@@ -900,11 +900,12 @@ NOTES: list[str] = [
     "progress lines to the first one and took medians per line, so a repeated stage (the "
     "bounds for each cbar candidate) was undercounted and the quadrotor's 3.8 s 'filter' "
     "stage was in fact the local route's error dynamics. The filter itself "
-    "(romsynth/safety.py, romsynth/filters.py) takes 0.06-0.26 s on a cold start and about "
+    "(romsynth/filters/problem.py, romsynth/filters/rom.py) "
+    "takes 0.06-0.26 s on a cold start and about "
     "5 ms once sympy's cache is warm, and is under 1 s of current_drift's 21 s certify "
     "(profiled): no avoidable symbolic work there, so neither file was changed (caching "
     "problem_filter, called 4 times per CLI run, would save under 0.3 s).",
-    "Follow-up (symbolic, quadrotor): local_error_dynamics (romsynth/synthesis/local.py) "
+    "Follow-up (symbolic, quadrotor): local_error_dynamics (romsynth/routes/local.py) "
     "spends ~3 s in sympy simplify (_tidy) and Jacobians of the full closed loop before "
     "the cheap stability check fails; deriving A = dG/dz at 0 and checking -2 max Re "
     "eig(A) > alpha before the remainder phi and its simplification would let the "

@@ -25,10 +25,10 @@ OUT = ROOT / "benchmarks" / "results" / "simulate_timing.json"
 QUICK_OUT = ROOT / "benchmarks" / "results" / "quick" / "simulate_timing.json"
 sys.path.insert(0, str(ROOT))
 
-from romsynth.safety import problem_filter  # noqa: E402
-from romsynth.simulation import build_closed_loop, simulate  # noqa: E402
+from romsynth.filters.problem import problem_filter  # noqa: E402
+from romsynth.pipeline.sweep import cert_problem  # noqa: E402
+from romsynth.simulation.closed_loop import build_closed_loop, simulate  # noqa: E402
 from romsynth.spec import load_problem  # noqa: E402
-from romsynth.sweep import cert_problem  # noqa: E402
 
 
 def time_problem(path: Path, repeats: int, horizon: float) -> dict[str, object]:

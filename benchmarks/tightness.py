@@ -5,7 +5,8 @@ Run: ``python benchmarks/tightness.py [--quick] [--out FILE]`` (also called by
 
 - Guarantee against simulation: for a few alpha (the declared one times 0.5, 1 and 2) each
   shipped problem is certified anew and simulated 10 s from its declared start
-  (:func:`romsynth.sweep.run_sweep`, what ``romsynth simulate FILE --alpha a,b,c`` does). The
+  (:func:`romsynth.pipeline.sweep.run_sweep`, what ``romsynth simulate FILE --alpha a,b,c``
+  does). The
   certificate says min_t h(pi(x(t))) >= -c(alpha); the gap min h + c >= 0 is the
   conservatism seen on this run (the guarantee covers every start in W, the simulation is
   one start, so the gap is an upper estimate of the conservatism at the worst start).
@@ -59,9 +60,9 @@ def bound_rows(problem: str, certificate) -> list[dict[str, object]]:
 
 
 def guarantee_rows(path: Path, quick: bool) -> list[dict[str, object]]:
-    from romsynth.certify import CertifyOptions
+    from romsynth.pipeline.certify import CertifyOptions
+    from romsynth.pipeline.sweep import Overrides, run_sweep
     from romsynth.spec import load_problem
-    from romsynth.sweep import Overrides, run_sweep
 
     problem = load_problem(path)
     alpha = float(problem.safety.alpha)
@@ -95,7 +96,7 @@ def guarantee_rows(path: Path, quick: bool) -> list[dict[str, object]]:
 def run(quick: bool = False, certificates: dict | None = None) -> dict[str, object]:
     """The alpha sweeps, and the bounds of ``certificates`` (name -> Certificate; certified
     anew at the declared alpha when not given)."""
-    from romsynth.certify import CertifyOptions, certify
+    from romsynth.pipeline.certify import CertifyOptions, certify
     from romsynth.spec import load_problem
 
     paths = sorted((ROOT / "problems").glob("*.yaml"))

@@ -11,21 +11,27 @@ import sys
 from collections.abc import Sequence
 
 from romsynth import __version__
-from romsynth.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, RomsynthError
+from romsynth.core.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_NEGATIVE,
+    EXIT_OK,
+    RomsynthError,
+)
 
 __all__ = ["main"]
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from romsynth.describe import describe_filter, describe_model, describe_synthesis
-    from romsynth.limits import report_stage
-    from romsynth.model import derive_model
-    from romsynth.safety import filter_diagnostics, problem_filter
+    from romsynth.core.limits import report_stage
+    from romsynth.filters.problem import filter_diagnostics, problem_filter
+    from romsynth.model.symbolic import derive_model
+    from romsynth.report.describe import describe_filter, describe_model, describe_synthesis
 
     problem = _load_problem(args.problem)
     synthesized, refusal = None, None
     if problem.interface.synthesis is not None:
-        from romsynth.synthesis.interface import SynthesisRefusal, synthesize_interface
+        from romsynth.interface.synthesis import SynthesisRefusal, synthesize_interface
 
         report_stage("synthesizing the interface")
         try:
@@ -48,7 +54,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
 def _cmd_certify(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from romsynth.limits import note_output_parent, report_stage
+    from romsynth.core.limits import note_output_parent, report_stage
 
     problem = _load_problem(args.problem)  # bad input: exit 2 before any work or file
     out = Path(args.out) if args.out else Path("reports") / problem.name
@@ -60,10 +66,10 @@ def _cmd_certify(args: argparse.Namespace) -> int:
 
 
 def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
-    from romsynth.certify import CertifyOptions, certify
-    from romsynth.errors import RomsynthError
-    from romsynth.limits import exit_if_orphaned, failure_sentence
-    from romsynth.output import OutputFolder
+    from romsynth.core.errors import RomsynthError
+    from romsynth.core.limits import exit_if_orphaned, failure_sentence
+    from romsynth.core.output import OutputFolder
+    from romsynth.pipeline.certify import CertifyOptions, certify_run, validate_run
 
     def progress(line: str) -> None:
         if line.startswith("["):
@@ -74,18 +80,20 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
     command = "romsynth " + " ".join(sys.argv[1:]) if sys.argv else "romsynth certify"
     options = CertifyOptions(
         command=command,
-        validate=not args.no_validate,
         validation_starts=args.starts,
         validation_horizon=args.horizon,
     )
     try:
         black_box = _load_callable(args.interface) if args.interface else None
-        certificate = certify(problem, options, progress, black_box=black_box)
+        run = certify_run(problem, options, progress, black_box=black_box)
+        if not args.no_validate:
+            run = validate_run(run)
+        certificate = run.certificate
         report("writing the output folder")
         with OutputFolder(out, label=_out_label(out, args)) as folder:
             (folder.path / "certificate.json").write_text(certificate.to_json())
             if certificate.status in ("certified", "empirical"):
-                from romsynth.artifacts import write_nominal
+                from romsynth.validation.nominal import write_nominal
 
                 report("simulating the nominal run for the report")
                 write_nominal(folder.path, problem, certificate)
@@ -133,9 +141,9 @@ def _out_label(out, args) -> str:
 
 def _check_out(out, target, args) -> None:
     """Before any work: refuse (exit 2) an output folder ``out`` that holds the problem
-    file, that romsynth does not own (romsynth.output: new, empty, or exactly its
+    file, that romsynth does not own (romsynth.core.output: new, empty, or exactly its
     manifest), or where ``target`` (``out`` or the sub-folder written) cannot be written."""
-    from romsynth.output import check_owned, check_writable, refuse_holding
+    from romsynth.core.output import check_owned, check_writable, refuse_holding
 
     label = _out_label(out, args)
     refuse_holding(out, args.problem, label)
@@ -145,7 +153,7 @@ def _check_out(out, target, args) -> None:
 
 def _load_problem(path):
     """Load and validate a problem file (the spec package refuses bad input, exit 2)."""
-    from romsynth.limits import report_stage
+    from romsynth.core.limits import report_stage
 
     report_stage("loading the problem")
     from romsynth.spec import load_problem
@@ -155,7 +163,7 @@ def _load_problem(path):
 
 def _located(exc: RomsynthError, problem_path) -> RomsynthError:
     """A ProblemError raised after loading (no file yet) names the problem file."""
-    from romsynth.errors import ProblemError
+    from romsynth.core.errors import ProblemError
 
     if isinstance(exc, ProblemError) and exc.file is None and problem_path:
         return exc.located(str(problem_path))
@@ -167,13 +175,13 @@ def _emit_into(folder, problem, certificate):
 
     The code carries the certificate's digest (everything but ``code``, so the code record
     added here leaves it unchanged); the record holds that digest and every code file's
-    SHA-256 (``certificate_digest``, ``files``: see romsynth.digest)."""
+    SHA-256 (``certificate_digest``, ``files``: see romsynth.certificate.digest)."""
     import dataclasses
 
-    from romsynth.digest import certificate_digest, code_files
+    from romsynth.certificate.digest import certificate_digest, code_files
     from romsynth.emit import emit, verify_emitted
-    from romsynth.safety import problem_filter
-    from romsynth.sweep import cert_problem
+    from romsynth.filters.problem import problem_filter
+    from romsynth.pipeline.sweep import cert_problem
 
     digest = certificate_digest(json.loads(certificate.to_json()))
     concrete = cert_problem(problem)
@@ -250,13 +258,13 @@ def _margin_vs_rounding(problem, rom_filter, certificate, record) -> dict[str, o
 def _cmd_emit(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from romsynth.certificate import Certificate
-    from romsynth.digest import certificate_digest, check_code_folder
+    from romsynth.certificate.digest import certificate_digest, check_code_folder
+    from romsynth.certificate.records import Certificate
+    from romsynth.core.limits import exit_if_orphaned, note_output_parent, report_stage
+    from romsynth.core.output import OutputFolder
     from romsynth.emit import emit, verify_emitted
-    from romsynth.limits import exit_if_orphaned, note_output_parent, report_stage
-    from romsynth.output import OutputFolder
-    from romsynth.safety import problem_filter
-    from romsynth.sweep import cert_problem
+    from romsynth.filters.problem import problem_filter
+    from romsynth.pipeline.sweep import cert_problem
 
     problem = _load_problem(args.problem)
     out = Path(args.out) if args.out else Path("reports") / problem.name
@@ -331,7 +339,7 @@ def _print_certificate(certificate, out) -> None:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
-    from romsynth.limits import report_stage
+    from romsynth.core.limits import report_stage
     from romsynth.verify import verify
 
     def progress(line: str) -> None:
@@ -363,9 +371,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from romsynth.limits import exit_if_orphaned, note_output_parent, report_stage
-    from romsynth.output import OutputFolder
-    from romsynth.sweep import Overrides, run_sweep
+    from romsynth.core.limits import exit_if_orphaned, note_output_parent, report_stage
+    from romsynth.core.output import OutputFolder
+    from romsynth.pipeline.sweep import Overrides, run_sweep
 
     problem = _load_problem(args.problem)
     alphas = _floats(args.alpha, "--alpha") if args.alpha else [float(problem.safety.alpha)]
@@ -424,7 +432,7 @@ def _keep_other_data(old, new) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from romsynth.limits import report_stage
+    from romsynth.core.limits import report_stage
     from romsynth.report.__main__ import main as report_main
 
     report_stage("writing the report")
@@ -440,7 +448,7 @@ def _floats(text: str, flag: str) -> list[float]:
 
 def _cmd_schema(args: argparse.Namespace) -> int:
     if args.certificate:
-        from romsynth.certificate_schema import certificate_json_schema
+        from romsynth.certificate.reader import certificate_json_schema
 
         sys.stdout.write(json.dumps(certificate_json_schema(), indent=2) + "\n")
         return EXIT_OK
@@ -572,12 +580,12 @@ def _add_limits(command: argparse.ArgumentParser) -> None:
 
 
 def _run_bounded(args: argparse.Namespace) -> int:
-    """Run the command in a worker under --timeout and --memory (romsynth.limits), or in this
+    """Run the command in a worker under --timeout and --memory (romsynth.core.limits), or in this
     process when the command has no limits (schema) or both are 0."""
     timeout, memory = getattr(args, "timeout", 0), getattr(args, "memory", 0)
     if not timeout and not memory:
         return _guarded(args)
-    from romsynth.limits import run_limited
+    from romsynth.core.limits import run_limited
 
     return run_limited(lambda _report: _guarded(args), timeout=timeout, memory_mb=memory)
 
@@ -594,7 +602,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _guarded(args: argparse.Namespace) -> int:
     """Run the command; every failure becomes its exit code and a message (in the worker)."""
-    from romsynth.limits import failure_sentence, report_stage
+    from romsynth.core.limits import failure_sentence, report_stage
 
     report_stage(f"starting {args.command} (importing the libraries)")
     try:

@@ -50,3 +50,10 @@ certificate:
 @pytest.fixture
 def minimal_text() -> str:
     return MINIMAL
+
+
+def validated(problem, options=None):
+    """The certificate of a certify run followed by the validation stage (as the CLI runs)."""
+    from romsynth.pipeline.certify import certify_run, validate_run
+
+    return validate_run(certify_run(problem, options)).certificate

@@ -58,7 +58,7 @@ def exact_digest(fields: dict) -> str:
 
 def certificate_of(path: Path) -> dict:
     """Certify a shipped problem (no validation, no code: exact fields only) as JSON."""
-    from romsynth.certify import certify
+    from romsynth.pipeline.certify import certify
     from romsynth.spec import load_problem
 
     return json.loads(certify(load_problem(path)).to_json())

@@ -24,7 +24,7 @@ from romsynth.bounds import (
     sup_norm,
     sup_spectral_norm,
 )
-from romsynth.filters import build_filter
+from romsynth.filters.rom import build_filter
 
 x, y = sp.symbols("x y", real=True)
 y1, y2 = sp.symbols("y1 y2", real=True)

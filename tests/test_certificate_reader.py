@@ -1,4 +1,4 @@
-"""The strict certificate reader (romsynth.certificate_schema): every malformed shape is bad
+"""The strict certificate reader (romsynth.certificate.reader): every malformed shape is bad
 input (exit 2) naming the JSON path, never a traceback; what certify writes reads back."""
 
 from __future__ import annotations
@@ -12,8 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from romsynth.certificate import SCHEMA_VERSION, Certificate, Condition, Quantity
-from romsynth.certificate_schema import (
+from romsynth.certificate.reader import (
     MAX_BYTES,
     CertificateModel,
     ConditionModel,
@@ -23,12 +22,13 @@ from romsynth.certificate_schema import (
     parse_certificate,
     read_certificate,
 )
-from romsynth.certify import CertifyOptions, certify
+from romsynth.certificate.records import SCHEMA_VERSION, Certificate, Condition, Quantity
 from romsynth.cli import main
-from romsynth.errors import ProblemError
+from romsynth.core.errors import ProblemError
+from romsynth.pipeline.certify import CertifyOptions, certify
 from romsynth.spec import load_problem, load_problem_text
 
-from conftest import PROBLEMS, ROOT
+from conftest import PROBLEMS, ROOT, validated
 
 PROBLEM = PROBLEMS / "double_integrator.yaml"
 
@@ -51,7 +51,7 @@ VALIDATION = {
 @pytest.fixture(scope="module")
 def real(tmp_path_factory) -> tuple[dict, str]:
     """One real certificate of the double integrator (no validation): (data, text)."""
-    cert = certify(load_problem(PROBLEM), CertifyOptions(validate=False))
+    cert = certify(load_problem(PROBLEM), CertifyOptions())
     assert cert.status == "certified", cert.summary
     text = cert.to_json()
     (tmp_path_factory.mktemp("real") / "certificate.json").write_text(text)
@@ -400,7 +400,7 @@ ROUTES = [
     (
         "lmi_validated",
         lambda: load_problem(PROBLEM),
-        CertifyOptions(validate=True, validation_starts=2, validation_horizon=1.0),
+        CertifyOptions(validation_starts=2, validation_horizon=1.0),
     ),
 ]
 SLOW = {"lmi_validated"}  # the validation record (~10 s); its shape is also tested by hand
@@ -412,7 +412,7 @@ SLOW = {"lmi_validated"}  # the validation record (~10 s); its shape is also tes
 )
 def test_every_route_reads_back(load, options) -> None:
     """What certify writes on every route (lmi: the module fixture) parses and round-trips."""
-    cert = certify(load(), options)
+    cert = validated(load(), options)
     text = cert.to_json()
     assert parse_certificate(text, "route.json").to_json() == text
 

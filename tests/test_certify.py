@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.certificate import Certificate
-from romsynth.certify import CertifyOptions, certify
+from romsynth.certificate.records import Certificate
 from romsynth.cli import main
-from romsynth.model import derive_model
-from romsynth.output import OutputFolder
+from romsynth.core.output import OutputFolder
+from romsynth.model.error_dynamics import error_dynamics
+from romsynth.model.symbolic import derive_model
+from romsynth.pipeline.certify import CertifyOptions, certify
+from romsynth.routes.lmi import BoundedRealProgram, check_solution
 from romsynth.spec import load_problem, load_problem_text
-from romsynth.synthesis.error_dynamics import error_dynamics
-from romsynth.synthesis.lmi import BoundedRealProgram, check_solution
 
 from conftest import PROBLEMS
 
@@ -237,7 +237,7 @@ def test_a_failing_run_leaves_the_previous_folder_as_it_was(tmp_path, monkeypatc
     def boom(*args, **kwargs):
         raise RuntimeError("solver crashed")
 
-    monkeypatch.setattr("romsynth.certify.certify", boom)
+    monkeypatch.setattr("romsynth.pipeline.certify.certify", boom)
     code = main(["certify", str(PROBLEMS / "double_integrator.yaml"), "--out", str(out), "--quiet"])
     assert code == 3
     assert (out / "certificate.json").read_text() == "previous"

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.certify import certify
-from romsynth.safety import problem_filter
+from romsynth.filters.problem import problem_filter
+from romsynth.pipeline.certify import certify
 from romsynth.spec import load_problem, load_problem_text
 from romsynth.verify import verify
 

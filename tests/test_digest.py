@@ -1,6 +1,6 @@
 """The certificate digest: one SHA-256 of the certificate without its ``code`` member,
 carried by the emitted code, the code README, the report and ``certify --json``, and
-compared with the code folder by :func:`romsynth.digest.check_code_folder`.
+compared with the code folder by :func:`romsynth.certificate.digest.check_code_folder`.
 
 One certify of the double integrator per module (no validation); the tests that change
 the folder work on copies.
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from romsynth.certificate.digest import certificate_digest, check_code_folder
 from romsynth.cli import main
-from romsynth.digest import certificate_digest, check_code_folder
 
 from conftest import PROBLEMS
 

@@ -22,12 +22,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.certificate import Certificate, Quantity
+from romsynth.certificate.records import Certificate, Quantity
 from romsynth.emit import EmitInputError, emit
 from romsynth.emit import check as check_module
 from romsynth.emit.check import CFLAGS, TOLERANCE, verify_emitted
 from romsynth.emit.naming import identifier
-from romsynth.safety import problem_filter
+from romsynth.filters.problem import problem_filter
 from romsynth.spec import load_problem, load_problem_text
 
 from conftest import PROBLEMS, SHIPPED

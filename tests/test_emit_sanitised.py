@@ -32,7 +32,7 @@ import sympy as sp
 from romsynth.emit import emit
 from romsynth.emit.check import CFLAGS, verify_emitted
 from romsynth.emit.naming import identifier
-from romsynth.safety import problem_filter
+from romsynth.filters.problem import problem_filter
 from romsynth.spec import load_problem_text
 from romsynth.spec.problem import Problem
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from romsynth.certify import CertifyOptions, certify
+from romsynth.pipeline.certify import CertifyOptions, certify
+from romsynth.pipeline.sweep import remark_procedure
 from romsynth.spec import load_problem, load_problem_text
-from romsynth.sweep import remark_procedure
 
 from conftest import PROBLEMS
 
@@ -63,7 +63,7 @@ def test_remark_procedure_raises_alpha_until_the_quadrotor_is_unsafe() -> None:
 
 
 def test_quadrotor_starts_are_sampled_on_the_unit_quaternion_manifold() -> None:
-    from romsynth.validation import StartMap
+    from romsynth.simulation.starts import StartMap
 
     problem = load_problem(PROBLEMS / "quadrotor.yaml")
     expressions = tuple(c.expr for c in problem.certificate.error_coordinates)
@@ -83,7 +83,7 @@ def test_quadrotor_starts_are_sampled_on_the_unit_quaternion_manifold() -> None:
 def test_quadrotor_empirical_route_runs_on_the_chart_and_says_why_it_fails() -> None:
     text = (PROBLEMS / "quadrotor.yaml").read_text().replace("route: local", "route: empirical")
     text = text.replace("  disturbance_bound: 6\n", "").replace("alpha: 1\n", "alpha: 0.5\n")
-    cert = certify(load_problem_text(text, "quad_emp.yaml"), CertifyOptions(validate=False))
+    cert = certify(load_problem_text(text, "quad_emp.yaml"), CertifyOptions())
     assert cert.condition("lyap2").label == "empirical"
     assert cert.status == "not_certified"  # c far above the obstacle scale
     assert not cert.condition("region_closure").holds

@@ -1,4 +1,4 @@
-"""romsynth.exact: the exact interval bound of a quadratic form (used for V(x0))."""
+"""romsynth.core.exact: the exact interval bound of a quadratic form (used for V(x0))."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from romsynth.exact import quadratic_form_upper
+from romsynth.core.exact import quadratic_form_upper
 
 
 def test_a_point_box_gives_the_exact_value() -> None:

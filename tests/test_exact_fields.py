@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from exact_fields import DATA, SHIPPED, certificate_of, exact_digest, exact_fields
 
 SLOW = {"hopper_linear", "quadrotor_rows"}  # minutes of sound bounds each

@@ -7,7 +7,7 @@ import sympy as sp
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from romsynth.errors import ExpressionError
+from romsynth.core.errors import ExpressionError
 from romsynth.spec.expressions import check_identifier, parse_expression
 
 A, B, C = (sp.Symbol(n, real=True) for n in "abc")

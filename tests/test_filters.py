@@ -1,4 +1,4 @@
-"""Tests of romsynth.filters: ROM safety filters (eq. issf-rom) and the sampled ISSf check."""
+"""Tests of romsynth.filters.rom: ROM safety filters (eq. issf-rom) and the sampled ISSf check."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.filters import (
+from romsynth.filters.rom import (
     KINDS,
     SMOOTH_KINDS,
     Combination,
@@ -487,7 +487,7 @@ def test_equivalent_forms_agree_at_30_digits(kind, make):
 
 def test_multiplier_form_identities_are_symbolic():
     """tau s/(k(R - N)) = (N + R)/(k s) and log(1 + e^z) = z + log(1 + e^-z), by sympy."""
-    from romsynth.filters import _COEF, _SympyBackend
+    from romsynth.filters.rom import _COEF, _SympyBackend
 
     N = sp.Symbol("N", real=True)
     s, tau = sp.symbols("s tau", positive=True)
@@ -510,7 +510,7 @@ def test_multiplier_form_identities_are_symbolic():
 
 def test_softmin_forms_and_derivative_identities_are_symbolic():
     """Self-shifted weights equal the plain ones; dH and dW_j identities of the chain rule."""
-    from romsynth.filters import _SympyBackend
+    from romsynth.filters.rom import _SympyBackend
 
     k = sp.Symbol("k", positive=True)
     hs = list(sp.symbols("h0:3", real=True))

@@ -36,7 +36,7 @@ from hypothesis import strategies as st
 
 import romsynth.cli as cli
 import romsynth.report
-from romsynth.errors import EXIT_BAD_INPUT, EXIT_NEGATIVE, EXIT_OK
+from romsynth.core.errors import EXIT_BAD_INPUT, EXIT_NEGATIVE, EXIT_OK
 
 from conftest import PROBLEMS
 
@@ -367,7 +367,7 @@ def _equivalent_numbers() -> str:
 
 @pytest.fixture(scope="module")
 def reference_constants():
-    from romsynth.certify import certify
+    from romsynth.pipeline.certify import certify
     from romsynth.spec import load_problem
 
     cert = certify(load_problem(PROBLEMS / "double_integrator.yaml"))

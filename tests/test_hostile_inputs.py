@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-import romsynth.describe  # noqa: F401  (imported before forking, so children start fast)
-import romsynth.model  # noqa: F401
+import romsynth.model.symbolic  # noqa: F401
+import romsynth.report.describe  # noqa: F401  (imported before forking, so children start fast)
 import romsynth.spec  # noqa: F401
 from romsynth.cli import main
 

@@ -8,19 +8,19 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.certify import certify
 from romsynth.cli import main
-from romsynth.errors import ProblemError
-from romsynth.model import derive_model
-from romsynth.spec import load_problem, load_problem_text
-from romsynth.synthesis.error_dynamics import open_loop_error_dynamics
-from romsynth.synthesis.interface import (
+from romsynth.core.errors import ProblemError
+from romsynth.interface.synthesis import (
     SynthesisRefusal,
     _bisect_decay,
     joint_program,
     synthesize_interface,
 )
-from romsynth.synthesis.lmi import BoundedRealProgram
+from romsynth.model.error_dynamics import open_loop_error_dynamics
+from romsynth.model.symbolic import derive_model
+from romsynth.pipeline.certify import certify
+from romsynth.routes.lmi import BoundedRealProgram
+from romsynth.spec import load_problem, load_problem_text
 from romsynth.verify import verify
 
 from conftest import PROBLEMS

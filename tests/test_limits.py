@@ -13,7 +13,7 @@ import time
 import pytest
 
 from romsynth.cli import main
-from romsynth.output import OutputFolder
+from romsynth.core.output import OutputFolder
 
 from conftest import MINIMAL, PROBLEMS
 
@@ -242,7 +242,7 @@ def test_kill_9_of_the_parent_ends_the_worker(tmp_path) -> None:
 
 
 def test_parent_alive_hook_outside_and_inside_a_worker() -> None:
-    from romsynth import limits
+    from romsynth.core import limits
 
     assert limits.parent_alive() and not limits.in_worker()
     code = limits.run_limited(
@@ -268,12 +268,12 @@ def test_a_tiny_memory_limit_is_exit_3_with_one_sentence(minimal) -> None:
 
 
 def test_memory_error_in_a_stage_names_the_stage(minimal, capsys, monkeypatch) -> None:
-    import romsynth.model
+    import romsynth.model.symbolic
 
     def boom(*_args, **_kwargs):
         raise MemoryError
 
-    monkeypatch.setattr(romsynth.model, "derive_model", boom)
+    monkeypatch.setattr(romsynth.model.symbolic, "derive_model", boom)
     assert main(["inspect", str(minimal), "--memory", "4096"]) == 3
     err = capsys.readouterr().err
     assert "the run ran out of memory in stage: deriving the model (--memory 4096 MB)" in err
@@ -301,9 +301,9 @@ def _certify_raising(exc: BaseException):
 def test_failures_in_certify_are_exit_3_naming_the_stage(
     tmp_path, capsys, monkeypatch, exc, sentence
 ) -> None:
-    import romsynth.certify
+    import romsynth.pipeline.certify
 
-    monkeypatch.setattr(romsynth.certify, "certify", _certify_raising(exc))
+    monkeypatch.setattr(romsynth.pipeline.certify, "certify", _certify_raising(exc))
     out = tmp_path / "out"
     code = main(["certify", str(PROBLEMS / "double_integrator.yaml"), "--out", str(out),
                  "--no-validate", "--quiet"])  # fmt: skip
@@ -344,7 +344,7 @@ def test_a_file_size_limit_is_exit_3_with_one_sentence(tmp_path) -> None:
 
 
 def test_a_worker_killed_by_a_signal_is_exit_3_naming_the_signal(capsys) -> None:
-    from romsynth import limits
+    from romsynth.core import limits
 
     def die(report):
         import faulthandler

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pytest
 
-from romsynth.errors import ProblemError
+from romsynth.core.errors import ProblemError
 from romsynth.spec import load_problem, load_problem_text
 from romsynth.spec.expressions import MAX_DEGREE, MAX_SIZE
 

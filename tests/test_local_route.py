@@ -9,14 +9,14 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from romsynth.certificate import status_sentence
-from romsynth.certify import CertifyOptions, certify
-from romsynth.explain import guarantee_sentence
+from romsynth.certificate.explain import guarantee_sentence
+from romsynth.certificate.records import status_sentence
+from romsynth.pipeline.certify import CertifyOptions, certify
+from romsynth.routes.local import SectorBounds
 from romsynth.spec import load_problem, load_problem_text
-from romsynth.synthesis.local import SectorBounds
 from romsynth.verify import verify
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, validated
 
 CUBIC = PROBLEMS.parent / "tests" / "data" / "cubic_loop.yaml"
 
@@ -57,10 +57,10 @@ def test_a_too_small_sector_bound_is_rejected_by_verify_and_refuted(tmp_path, mo
     source = tmp_path / "cubic_wide.yaml"
     source.write_text(text)
     monkeypatch.setattr(
-        "romsynth.synthesis.local.sector_bound", lambda dyn: SectorBounds(_FakeBound(0.01), None)
+        "romsynth.routes.local.sector_bound", lambda dyn: SectorBounds(_FakeBound(0.01), None)
     )
-    options = CertifyOptions(validate=True, validation_starts=6, validation_horizon=4.0)
-    cert = certify(load_problem(source), options)
+    options = CertifyOptions(validation_starts=6, validation_horizon=4.0)
+    cert = validated(load_problem(source), options)
     assert cert.constant("L").value == pytest.approx(0.01)
     assert cert.status == "refuted", cert.summary
     assert cert.validation["violations"]
@@ -80,8 +80,8 @@ QUADROTOR = PROBLEMS / "quadrotor.yaml"
 
 
 def test_quadrotor_local_error_dynamics_on_the_quaternion_chart() -> None:
-    from romsynth.model import derive_model
-    from romsynth.synthesis.local import local_error_dynamics
+    from romsynth.model.symbolic import derive_model
+    from romsynth.routes.local import local_error_dynamics
 
     dyn = local_error_dynamics(derive_model(load_problem(QUADROTOR)))
     assert dyn.names == ("ev1", "ev2", "ez", "evz", "ax", "ay", "az")
@@ -113,7 +113,7 @@ def test_the_plain_quadrotor_fails_the_gain_precondition_with_its_numbers() -> N
 
 
 def test_joint_sector_lmi_is_checked_exactly_with_its_sector_bounds() -> None:
-    from romsynth.synthesis.sector import JointSectorProgram, check_joint_sector_solution
+    from romsynth.routes.sector import JointSectorProgram, check_joint_sector_solution
 
     A, E, C = -4 * np.eye(2), np.hstack([-np.eye(2), np.eye(2)]), np.eye(2)
     program = JointSectorProgram(A, E, C, 0.12, 0.005)

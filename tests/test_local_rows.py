@@ -20,8 +20,8 @@ from fractions import Fraction
 
 import pytest
 
-from romsynth.certify import certify
 from romsynth.cli import main
+from romsynth.pipeline.certify import certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
 

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from romsynth.output import MANIFEST, FolderRefused, OutputFolder, tree_files, write_manifest
+from romsynth.core.output import MANIFEST, FolderRefused, OutputFolder, tree_files, write_manifest
 
 
 def _previous(final, **files) -> None:

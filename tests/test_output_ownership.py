@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pytest
 
-import romsynth.output
-from romsynth.certificate import Certificate
+import romsynth.core.output
+from romsynth.certificate.digest import check_code_folder
+from romsynth.certificate.records import Certificate
 from romsynth.cli import main
-from romsynth.digest import check_code_folder
-from romsynth.output import (
+from romsynth.core.output import (
     MANIFEST,
     FolderRefused,
     OutputFolder,
@@ -88,7 +88,7 @@ def _stub_stages(template, monkeypatch) -> dict[str, int]:
         (folder / "code" / "stub.txt").write_text("code stage stubbed\n")
         return cert, True
 
-    monkeypatch.setattr("romsynth.certify.certify", fake_certify)
+    monkeypatch.setattr("romsynth.pipeline.certify.certify", fake_certify)
     monkeypatch.setattr("romsynth.cli._emit_into", fake_emit)
     return calls
 
@@ -237,7 +237,7 @@ def test_a_parent_that_cannot_be_written_is_refused_before_work(
     parent.mkdir()
     real = os.access
     monkeypatch.setattr(
-        romsynth.output.os,
+        romsynth.core.output.os,
         "access",
         lambda path, mode, **kw: False if Path(path) == parent else real(path, mode, **kw),
     )
@@ -303,7 +303,7 @@ def test_a_file_dropped_in_during_the_run_is_refused_at_commit(
         if self.final == folder.resolve():
             committed["swapped"] = True  # (seen in this process only)
 
-    monkeypatch.setattr("romsynth.certify.certify", fake_certify)
+    monkeypatch.setattr("romsynth.pipeline.certify.certify", fake_certify)
     monkeypatch.setattr("romsynth.cli._emit_into", fake_emit)
     monkeypatch.setattr(OutputFolder, "commit", commit)
     before = _tree(tmp_path)

@@ -21,8 +21,8 @@ import sympy as sp
 
 import romsynth.cli as cli
 import romsynth.report
-from romsynth.errors import EXIT_NEGATIVE
-from romsynth.safety import problem_filter
+from romsynth.core.errors import EXIT_NEGATIVE
+from romsynth.filters.problem import problem_filter
 from romsynth.spec import load_problem
 
 from conftest import PROBLEMS

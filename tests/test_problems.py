@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 from romsynth.cli import main
-from romsynth.model import derive_model
+from romsynth.model.symbolic import derive_model
 from romsynth.spec import load_problem
 
 from conftest import PROBLEMS, SHIPPED

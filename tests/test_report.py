@@ -3,7 +3,7 @@
 Each shipped problem is certified once per session (reduced budgets keep the suite
 fast; a certificate that then fails to certify still gets a report, which is what is
 tested). For the double integrator the test writes the data files itself: nominal.npz by
-simulating the closed loop from the start (romsynth.simulation, in the test only: the
+simulating the closed loop from the start (romsynth.simulation.closed_loop, in the test only: the
 report simulates nothing), and a one-entry simulate.json with its npz from the same run.
 """
 
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from romsynth.certificate import Certificate, Quantity
-from romsynth.certify import CertifyOptions, certify
+from romsynth.certificate.records import Certificate, Quantity
+from romsynth.pipeline.certify import CertifyOptions, certify
 from romsynth.report import write_report
 from romsynth.report.inputs import NOMINAL_ARRAYS
 from romsynth.spec import load_problem
@@ -71,8 +71,8 @@ def _parse(html: str) -> _Page:
 
 def _simulate_nominal(problem, certificate: Certificate):
     """The closed loop from the declared start with the certificate's V (test only)."""
-    from romsynth.safety import problem_filter
-    from romsynth.simulation import build_closed_loop, certificate_monitor, simulate
+    from romsynth.filters.problem import problem_filter
+    from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
 
     value = {q.name: q.value for q in certificate.constants}
     P = np.array(certificate.matrices["P"]["rows"], dtype=float)
@@ -361,8 +361,9 @@ def test_constant_without_value_is_printed_as_absent(reports, tmp_path):
 
 
 def test_reads_what_certify_writes(reports, tmp_path):
-    """The data contract against the writer certify uses (romsynth.artifacts.write_nominal)."""
-    artifacts = pytest.importorskip("romsynth.artifacts")
+    """The data contract against the writer certify uses
+    (romsynth.validation.nominal.write_nominal)."""
+    artifacts = pytest.importorskip("romsynth.validation.nominal")
     folder, certificate, _, path = reports["double_integrator"]
     copy = tmp_path / "report"
     copy.mkdir()

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.certify import CertifyOptions, certify
 from romsynth.cli import main
-from romsynth.safety import problem_filter
-from romsynth.simulation import build_closed_loop, simulate
+from romsynth.filters.problem import problem_filter
+from romsynth.pipeline.certify import CertifyOptions, certify
+from romsynth.pipeline.sweep import Overrides, run_sweep
+from romsynth.simulation.closed_loop import build_closed_loop, simulate
 from romsynth.spec import load_problem, load_problem_text
-from romsynth.sweep import Overrides, run_sweep
-from romsynth.validation import Claim, validate
+from romsynth.validation.runs import Claim, validate
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, validated
 
 DI_TEXT = (PROBLEMS / "double_integrator.yaml").read_text()
 
@@ -144,8 +144,8 @@ def test_a_false_certificate_is_refuted() -> None:
 
 @pytest.mark.parametrize("name", ["double_integrator", "manipulator_2link", "current_drift"])
 def test_no_shipped_certificate_is_refuted(name) -> None:
-    options = CertifyOptions(validate=True, validation_starts=8, validation_horizon=6.0)
-    cert = certify(load_problem(PROBLEMS / f"{name}.yaml"), options)
+    options = CertifyOptions(validation_starts=8, validation_horizon=6.0)
+    cert = validated(load_problem(PROBLEMS / f"{name}.yaml"), options)
     assert cert.status == "certified", cert.summary
     record = cert.validation
     assert record["runs"] >= 9 and not record["violations"]
@@ -168,7 +168,7 @@ def test_hopper_demonstration_alpha_04_stays_safe_within_lemma_1() -> None:
     traj = simulate(loop, np.array([float(v) for v in problem.start.point]), 60.0)
     assert traj.min_h > 0
     const = {q.name: q.value for q in cert.constants}
-    from romsynth.simulation import certificate_monitor
+    from romsynth.simulation.closed_loop import certificate_monitor
 
     P = np.array(cert.matrices["P"]["rows"], dtype=float)
     expressions = tuple(c.expr for c in problem.certificate.error_coordinates)

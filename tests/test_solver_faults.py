@@ -29,11 +29,11 @@ import sympy as sp
 
 import romsynth.cli as cli
 import romsynth.report
-from romsynth.certify import certify
-from romsynth.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, ProblemError
+from romsynth.core.errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_NEGATIVE, EXIT_OK, ProblemError
+from romsynth.pipeline.certify import certify
+from romsynth.routes import lmi
+from romsynth.routes.lmi import BoundedRealProgram, SectorProgram, finite_data, max_decay
 from romsynth.spec import load_problem
-from romsynth.synthesis import lmi
-from romsynth.synthesis.lmi import BoundedRealProgram, SectorProgram, finite_data, max_decay
 
 from conftest import PROBLEMS
 

@@ -8,23 +8,23 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from romsynth.certify import CertifyOptions, certify
-from romsynth.model import derive_model
+from romsynth.model.error_dynamics import error_dynamics
+from romsynth.model.symbolic import derive_model
+from romsynth.pipeline.certify import CertifyOptions, certify
+from romsynth.routes.lmi import BoundedRealProgram
+from romsynth.routes.sos import SosSimulationProgram
 from romsynth.spec import load_problem, load_problem_text
-from romsynth.synthesis.error_dynamics import error_dynamics
-from romsynth.synthesis.lmi import BoundedRealProgram
-from romsynth.synthesis.sos import SosSimulationProgram
 from romsynth.verify import verify
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, validated
 
 CUBIC = PROBLEMS / "cubic_damping.yaml"
-FAST = CertifyOptions(validate=True, validation_starts=6, validation_horizon=4.0)
+FAST = CertifyOptions(validation_starts=6, validation_horizon=4.0)
 
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
-    cert = certify(load_problem(CUBIC), FAST)
+    cert = validated(load_problem(CUBIC), FAST)
     path = tmp_path_factory.mktemp("sos") / "certificate.json"
     path.write_text(cert.to_json())
     return cert, path
@@ -72,7 +72,7 @@ def test_the_local_route_cannot_certify_it_and_names_the_analytic_sector_limit()
     text = (
         CUBIC.read_text().replace("route: sos", "route: local").replace("  sos: {degree: 2}\n", "")
     )
-    cert = certify(load_problem_text(text, "cubic_local.yaml"), CertifyOptions(validate=False))
+    cert = certify(load_problem_text(text, "cubic_local.yaml"), CertifyOptions())
     assert cert.status == "not_certified"
     assert cert.constant("L").value == pytest.approx(8.0)  # k3 b^2 on |e_i| <= 1
     detail = cert.condition("lyap2").detail
@@ -83,7 +83,7 @@ def test_the_local_route_cannot_certify_it_and_names_the_analytic_sector_limit()
 
 def test_a_non_polynomial_loop_is_refused_by_the_sos_route() -> None:
     text = CUBIC.read_text().replace("k3*(vx - r1)**3", "k3*sin(vx - r1)")
-    cert = certify(load_problem_text(text, "cubic_sin.yaml"), CertifyOptions(validate=False))
+    cert = certify(load_problem_text(text, "cubic_sin.yaml"), CertifyOptions())
     failing = cert.condition("linear_error_dynamics")
     assert not failing.holds and "not polynomial" in failing.detail
 

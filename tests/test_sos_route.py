@@ -1,4 +1,4 @@
-"""The SOS route (romsynth.synthesis.sos): agreement with the LMI route on linear error
+"""The SOS route (romsynth.routes.sos): agreement with the LMI route on linear error
 dynamics, exact certificates for polynomial closed loops, honest failures.
 
 Claimed certificates are re-verified with sympy, independently of romsynth.sos.check.
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from romsynth.routes.lmi import BoundedRealProgram
+from romsynth.routes.sos import SosSimulationProgram, check_solution
 from romsynth.sos import program as program_module
-from romsynth.synthesis.lmi import BoundedRealProgram
-from romsynth.synthesis.sos import SosSimulationProgram, check_solution
 
 z1, z2, z3 = sp.symbols("z1 z2 z3", real=True)
 

@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 
 from romsynth.cli import main
-from romsynth.errors import ProblemError
+from romsynth.core.errors import ProblemError
 from romsynth.spec import load_problem_text
 from romsynth.spec.schema import ProblemFile
 
@@ -114,7 +114,7 @@ def test_the_documented_example_is_valid() -> None:
 
 def test_the_library_loader_itself_refuses_nul_bytes_and_non_doubles() -> None:
     # the checks live in the spec package, so verify and library callers get them too
-    from romsynth.errors import ProblemError
+    from romsynth.core.errors import ProblemError
     from romsynth.spec import load_problem_text
 
     text = (PROBLEMS / "double_integrator.yaml").read_text()

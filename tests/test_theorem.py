@@ -6,7 +6,7 @@ from fractions import Fraction as F
 
 import pytest
 
-from romsynth import theorem as thm
+from romsynth.theorem import arithmetic as thm
 
 
 def test_gain_condition_and_its_two_readings() -> None:

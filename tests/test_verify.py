@@ -10,9 +10,9 @@ from fractions import Fraction
 
 import pytest
 
-from romsynth.certificate import Certificate, status_sentence
-from romsynth.certify import certify
+from romsynth.certificate.records import Certificate, status_sentence
 from romsynth.cli import main
+from romsynth.pipeline.certify import certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
 
@@ -232,8 +232,8 @@ def test_verify_imports_nothing_from_synthesis_and_no_solver() -> None:
     code = (
         "import sys, romsynth.verify, romsynth.cli\n"
         "bad = [m for m in sys.modules if m.split('.')[0] in ('cvxpy', 'clarabel', 'scs', 'osqp')"
-        " or m.startswith(('romsynth.synthesis', 'romsynth.certify', 'romsynth.theorem',"
-        " 'romsynth.exact'))]\n"
+        " or m.startswith(('romsynth.interface', 'romsynth.routes', 'romsynth.pipeline',"
+        " 'romsynth.theorem', 'romsynth.core.exact'))]\n"
         "print(bad)\n"
         "sys.exit(1 if bad else 0)\n"
     )

@@ -3,7 +3,7 @@
 For three real certificates (the LMI, local and SOS routes), every numeric field is changed
 alone: the double only, the exact twin only, and both consistently (an integer: by one).
 verify must then fail and name the field (in the failing check's field, key or detail);
-only the fields on the advisory list (romsynth.certificate_schema.advisory_fields, listed
+only the fields on the advisory list (romsynth.certificate.reader.advisory_fields, listed
 with their reasons in docs/security.md) and the witnesses below may pass. Unchanged, verify
 holds.
 """
@@ -17,8 +17,8 @@ from fractions import Fraction
 
 import pytest
 
-from romsynth.certificate_schema import advisory_fields
-from romsynth.certify import CertifyOptions, certify
+from romsynth.certificate.reader import advisory_fields
+from romsynth.pipeline.certify import CertifyOptions, certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
 
@@ -42,7 +42,7 @@ RATIONAL = re.compile(r"^-?[0-9]+(/[0-9]+)?$")
 def certificates(tmp_path_factory) -> dict[str, tuple]:
     out = {}
     for route, problem in CASES.items():
-        cert = certify(load_problem(problem), CertifyOptions(validate=False))
+        cert = certify(load_problem(problem), CertifyOptions())
         assert cert.status == "certified", cert.summary
         out[route] = (json.loads(cert.to_json()), problem, tmp_path_factory.mktemp(route))
     return out

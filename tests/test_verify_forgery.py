@@ -12,9 +12,9 @@ from fractions import Fraction
 
 import pytest
 
-from romsynth import explain
-from romsynth.certify import CertifyOptions, certify
+from romsynth.certificate import explain
 from romsynth.cli import main
+from romsynth.pipeline.certify import CertifyOptions, certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
 
@@ -25,7 +25,7 @@ DRIFT = PROBLEMS / "current_drift.yaml"  # sigma declared, delta > 0, gamma > 0,
 
 @pytest.fixture(scope="module")
 def drift() -> dict:
-    cert = certify(load_problem(DRIFT), CertifyOptions(validate=False))
+    cert = certify(load_problem(DRIFT), CertifyOptions())
     assert cert.status == "certified", cert.summary
     data = json.loads(cert.to_json())
     assert _get(data, "c") > 0 and _get(data, "gamma") > 0 and _get(data, "sigma") > 0

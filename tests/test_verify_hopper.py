@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from romsynth.certify import CertifyOptions, certify
+from romsynth.pipeline.certify import CertifyOptions, certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
 
@@ -20,7 +20,7 @@ HOPPER = PROBLEMS / "hopper_linear.yaml"
 
 @pytest.mark.slow
 def test_the_hopper_certificate_verifies(tmp_path) -> None:
-    cert = certify(load_problem(HOPPER), CertifyOptions(validate=False))
+    cert = certify(load_problem(HOPPER), CertifyOptions())
     assert cert.status == "certified", cert.summary
     path = tmp_path / "certificate.json"
     path.write_text(cert.to_json())

@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-from romsynth.certify import certify
+from romsynth.pipeline.certify import certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
 
@@ -21,10 +21,11 @@ from conftest import PROBLEMS
 
 FORBIDDEN = (
     "romsynth.bounds",
-    "romsynth.synthesis",
-    "romsynth.certify",
+    "romsynth.interface",
+    "romsynth.routes",
+    "romsynth.pipeline",
     "romsynth.theorem",
-    "romsynth.exact",
+    "romsynth.core.exact",
     "romsynth.sos",
     "cvxpy",
     "clarabel",

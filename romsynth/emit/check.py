@@ -39,7 +39,7 @@ from romsynth.emit.emitter import EmittedCode
 from romsynth.emit.functions import FunctionSpec
 from romsynth.emit.points import PointSet, sample_points
 from romsynth.emit.reference import DPS, Reference, check_coefficient
-from romsynth.filters import RomFilter
+from romsynth.filters.rom import RomFilter
 from romsynth.spec.problem import Problem
 
 __all__ = ["CodeCheck", "verify_emitted", "compile_command", "TOLERANCE", "CFLAGS"]
@@ -359,7 +359,7 @@ def verify_emitted(
     emitted
         What :func:`romsynth.emit.emit` wrote (for the same problem and filter).
     problem, rom_filter
-        The problem and its filter (``romsynth.safety.problem_filter(problem)``).
+        The problem and its filter (``romsynth.filters.problem.problem_filter(problem)``).
     samples
         Uniform points in the workspace box (at least 10,000 by default); the special
         points are added to them.

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from romsynth.certificate import Certificate
+from romsynth.certificate.records import Certificate
 from romsynth.emit.functions import (
     CertificateData,
     FunctionSpec,
@@ -18,7 +18,7 @@ from romsynth.emit.functions import (
     interface_control,
 )
 from romsynth.emit.writer import Layout, c_harness, c_header, c_source, python_module, readme
-from romsynth.filters import RomFilter
+from romsynth.filters.rom import RomFilter
 from romsynth.spec.problem import Problem
 
 __all__ = ["EmittedCode", "emit"]
@@ -42,7 +42,7 @@ class EmittedCode:
         The emitted functions, in file order.
     problem_sha256, certificate_digest, certificate_status
         What the code belongs to: the problem file's SHA-256, the certificate's digest
-        (:func:`romsynth.digest.certificate_digest`, carried by the code as a line
+        (:func:`romsynth.certificate.digest.certificate_digest`, carried by the code as a line
         ``certificate digest: <hex>``) and status (None without a certificate).
     notes
         What was left out and why (no interface, no V).
@@ -110,7 +110,7 @@ def emit(
         The validated problem (a synthesized interface is taken from the certificate when
         it states one, otherwise synthesized now).
     rom_filter
-        ``romsynth.safety.problem_filter(problem)``.
+        ``romsynth.filters.problem.problem_filter(problem)``.
     out_dir
         Created when missing; existing emitted files are replaced.
     certificate

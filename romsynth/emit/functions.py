@@ -1,7 +1,7 @@
 """The paper's run-time functions, one definition each, assembled in one branch-aware DAG.
 
 Every function is built from the problem's sympy expressions (translated object by object
-by :func:`romsynth.filters._to_casadi`, never through strings) and from the filter's own
+by :func:`romsynth.filters.rom._to_casadi`, never through strings) and from the filter's own
 guarded casadi graph ``RomFilter.function`` (the graph the simulation runs), read into
 :class:`romsynth.emit.graph.Builder`, so the code printed from it is the filter that was
 analysed:
@@ -28,11 +28,11 @@ from fractions import Fraction
 import casadi as ca
 import sympy as sp
 
-from romsynth.certificate import Certificate
-from romsynth.digest import certificate_digest
+from romsynth.certificate.digest import certificate_digest
+from romsynth.certificate.records import Certificate
+from romsynth.core.errors import EXIT_BAD_INPUT, ExpressionError, RomsynthError
 from romsynth.emit.graph import Builder, GraphError, Program
-from romsynth.errors import EXIT_BAD_INPUT, ExpressionError, RomsynthError
-from romsynth.filters import RomFilter, _matrix_to_casadi
+from romsynth.filters.rom import RomFilter, _matrix_to_casadi
 from romsynth.spec.problem import Problem
 
 __all__ = [
@@ -99,7 +99,7 @@ class FunctionSpec:
 @dataclass(frozen=True)
 class CertificateData:
     """What the emitted V and B need from a certificate, exact (``digest``: the
-    certificate's :func:`romsynth.digest.certificate_digest`)."""
+    certificate's :func:`romsynth.certificate.digest.certificate_digest`)."""
 
     digest: str
     problem_sha256: str
@@ -212,7 +212,7 @@ def interface_control(problem: Problem, cert: Certificate | None) -> sp.Immutabl
             return sp.ImmutableMatrix([parse_expression(str(t), _names(problem)) for t in texts])
         except ExpressionError as exc:
             raise EmitInputError(f"certificate: the interface does not parse: {exc}") from None
-    from romsynth.sweep import cert_problem
+    from romsynth.pipeline.sweep import cert_problem
 
     return cert_problem(problem).interface.control
 

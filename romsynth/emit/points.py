@@ -12,7 +12,7 @@
   obstacle centres), at distances 1e-2 .. 1e-6 of the diameter. The points themselves
   are *excluded* from the region and listed.
 
-The points with a = 0 are found by :func:`romsynth.filters.issf_check` and by Gauss-Newton
+The points with a = 0 are found by :func:`romsynth.filters.rom.issf_check` and by Gauss-Newton
 on a(y) = 0 from spread starts. FOM states for the
 functions of x put pi's coordinates at the ROM point (when pi reads states directly; for
 another pi every state is drawn) and draw every other state uniformly within 1 of the
@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from romsynth.filters import Region, RomFilter, issf_check
+from romsynth.filters.rom import Region, RomFilter, issf_check
 from romsynth.spec.problem import Problem
 
 __all__ = ["PointSet", "sample_points"]
@@ -190,7 +190,7 @@ def _degenerate_points(
 ) -> tuple[list, list]:
     """Points with a = 0: (saddles with b < 0, centres with b >= 0).
 
-    The union of :func:`romsynth.filters.issf_check`'s search and Gauss-Newton on a = 0
+    The union of :func:`romsynth.filters.rom.issf_check`'s search and Gauss-Newton on a = 0
     from uniformly spread starts (issf_check starts from the smallest ||a||, which the
     obstacle centres dominate, and can miss a saddle between them); the starts are the
     local minima of ||a|| on a grid over the box plus uniform points.

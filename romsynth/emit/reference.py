@@ -10,14 +10,14 @@ doc, section 2:
 - kappa = kappa_d + c(N, s) a^T with the coefficient c = phi(N/s) of the declared kind in
   its exact division-free form where N < 0 (``tau s / (k (R - N))`` for the Sontag kinds,
   R = sqrt(N^2 + tau s^2)) and the plain form where N >= 0 (``(N + R)/(k s)``), the same
-  function (module docstring of :mod:`romsynth.filters`); where s = 0 and N < 0 its value
+  function (module docstring of :mod:`romsynth.filters.rom`); where s = 0 and N < 0 its value
   is the limit kappa_d, and where s = 0 and N >= 0 the filter is undefined;
 - J_kappa = J_kappa_d + a^T (c_N grad N + c_s grad s) + c J_a, with the exact partial
   derivatives of c and the exact gradients of N, s and a;
 - the interface, T and V = z'Pz from the problem's (or the certificate's) expressions.
 
 *Constants.* The emitted code holds each constant of the problem as the nearest double
-(``repr`` literals of the values :func:`romsynth.filters._to_casadi` computes). Near the
+(``repr`` literals of the values :func:`romsynth.filters.rom._to_casadi` computes). Near the
 points where the filter is undefined kappa is ill-conditioned in those constants (an
 obstacle centre 0.8 is 0.8 + 4.4e-17 in double: at 1e-6 from it kappa moves by 1e-10
 relative), which no double implementation can avoid. The reference therefore uses the
@@ -41,7 +41,7 @@ import numpy as np
 import sympy as sp
 
 from romsynth.emit.functions import CertificateData
-from romsynth.filters import RomFilter, multiplier_phi
+from romsynth.filters.rom import RomFilter, multiplier_phi
 from romsynth.spec.problem import Problem
 
 __all__ = ["Reference", "DPS"]
@@ -151,7 +151,7 @@ def check_coefficient(kind: str, tau: sp.Expr | None, points: int = 24, seed: in
 def rounded(expr):
     """``expr`` with every numeric subtree replaced by the exact value of its double.
 
-    Mirrors :func:`romsynth.filters._to_casadi`, which turns the topmost numeric subtree
+    Mirrors :func:`romsynth.filters.rom._to_casadi`, which turns the topmost numeric subtree
     into ``float(evalf(30))``; matrices entry by entry.
     """
     if isinstance(expr, sp.MatrixBase):

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from romsynth import __version__
-from romsynth.digest import digest_line
+from romsynth.certificate.digest import digest_line
 from romsynth.emit.functions import CertificateData, FunctionSpec
 from romsynth.emit.graph import Program
 from romsynth.emit.naming import c_prefix, identifier, macro_prefix

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from romsynth.output import FolderRefused, check_owned, check_writable
+from romsynth.core.output import FolderRefused, check_owned, check_writable
 from romsynth.report.writer import write_report
 
 

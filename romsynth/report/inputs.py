@@ -1,8 +1,8 @@
 """What the report reads (the data contract); it computes nothing new.
 
 ``DIR/certificate.json`` (required)
-    Read with :meth:`romsynth.certificate.Certificate.read` (the strict reader of
-    :mod:`romsynth.certificate_schema`); the raw JSON is kept as well.
+    Read with :meth:`romsynth.certificate.records.Certificate.read` (the strict reader of
+    :mod:`romsynth.certificate.reader`); the raw JSON is kept as well.
 the problem file
     ``problem_path``, or the certificate's ``problem_file`` (as given, then relative to the
     report folder's ancestors). Typeset only when its SHA-256 equals ``problem_sha256``.
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from romsynth.certificate import Certificate
+from romsynth.certificate.records import Certificate
 
 __all__ = [
     "ProblemView",
@@ -60,7 +60,7 @@ class ProblemView:
     """The problem file, when it is the certificate's (else ``refusal`` says why not)."""
 
     problem: object | None  # romsynth.spec.Problem
-    model: object | None  # romsynth.model.SymbolicModel
+    model: object | None  # romsynth.model.symbolic.SymbolicModel
     path: str | None
     sha256: str | None
     text: str | None
@@ -150,7 +150,7 @@ def _problem_view(certificate: Certificate, folder: Path, given: str | Path | No
     if found is None:
         reason = f"the problem file {certificate.problem_file} was not found: nothing is typeset"
         return ProblemView(None, None, None, None, None, reason)
-    from romsynth.errors import ProblemError
+    from romsynth.core.errors import ProblemError
     from romsynth.spec.reading import read_problem_file
 
     try:
@@ -170,8 +170,8 @@ def _problem_view(certificate: Certificate, folder: Path, given: str | Path | No
 
 
 def _typeset_view(found: Path, data: bytes, digest: str) -> ProblemView:
-    from romsynth.errors import RomsynthError
-    from romsynth.model import derive_model
+    from romsynth.core.errors import RomsynthError
+    from romsynth.model.symbolic import derive_model
     from romsynth.spec import load_problem_bytes
 
     try:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from collections import Counter
 
-from romsynth.certificate import Certificate, Condition
-from romsynth.digest import certificate_digest
+from romsynth.certificate.digest import certificate_digest
+from romsynth.certificate.records import Certificate, Condition
 from romsynth.report.doc import Block, Box, Code, Details, Table, para
 from romsynth.report.fmt import num
 from romsynth.report.inputs import ReportInputs

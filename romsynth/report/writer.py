@@ -6,8 +6,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from romsynth.digest import file_sha256
-from romsynth.output import MANIFEST, OutputFolder, check_owned, update_manifest
+from romsynth.certificate.digest import file_sha256
+from romsynth.core.output import MANIFEST, OutputFolder, check_owned, update_manifest
 from romsynth.report.document import SECTIONS, build_document, iter_figures
 from romsynth.report.inputs import load_inputs
 from romsynth.report.render import render_html, render_markdown
@@ -69,7 +69,7 @@ def write_report(folder: str | Path, problem_path: str | Path | None = None) -> 
     than those inside the certificate).
 
     A folder with a ``romsynth-manifest.json`` is written only while it is exactly its
-    manifest (:class:`romsynth.output.FolderRefused` otherwise), and its manifest is
+    manifest (:class:`romsynth.core.output.FolderRefused` otherwise), and its manifest is
     updated for the files written; a folder without one (certify's staging folder, a
     folder assembled by hand) gets none.
     """

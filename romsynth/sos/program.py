@@ -421,7 +421,7 @@ def ellipsoid_constraint(
     variables: Sequence[sp.Symbol], P: object, beta: object
 ) -> RationalPolynomial:
     """g = beta - z'Pz >= 0 (P symmetric, exact rationals)."""
-    from romsynth import exact
+    from romsynth.core import exact
 
     Pm = exact.to_rational_matrix(P)
     n = len(variables)
@@ -441,7 +441,7 @@ def multiplier_basis(nvars: int, degree: int, min_degree: int = 0) -> tuple[Mono
 
 
 def _rational(value: object) -> Fraction:
-    from romsynth import exact
+    from romsynth.core import exact
 
     return exact.to_fraction(value)
 

@@ -1,6 +1,6 @@
 """From problem-file bytes to a validated :class:`~romsynth.spec.problem.Problem`.
 
-Three passes, each refusing bad input with a :class:`~romsynth.errors.ProblemError`
+Three passes, each refusing bad input with a :class:`~romsynth.core.errors.ProblemError`
 that names the file, the field path (``safety.constraints[0].h``), the line and what
 was expected:
 
@@ -20,7 +20,7 @@ from pathlib import Path as FsPath
 import pydantic
 import sympy as sp
 
-from romsynth.errors import ExpressionError, ProblemError
+from romsynth.core.errors import ExpressionError, ProblemError
 from romsynth.spec import schema as S
 from romsynth.spec.expressions import (
     NONSMOOTH_FUNCTIONS,

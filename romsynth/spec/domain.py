@@ -44,7 +44,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from romsynth.errors import ProblemError
+from romsynth.core.errors import ProblemError
 from romsynth.spec.expressions import MAX_SIMPLIFY_OPS
 from romsynth.spec.yamlsafe import format_path
 

@@ -41,7 +41,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from romsynth.errors import ExpressionError
+from romsynth.core.errors import ExpressionError
 
 __all__ = [
     "Value",

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import stat
 
-from romsynth.errors import ProblemError
+from romsynth.core.errors import ProblemError
 from romsynth.spec.yamlsafe import MAX_FILE_BYTES
 
 __all__ = ["read_problem_file"]

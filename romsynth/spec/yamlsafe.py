@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import yaml
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from romsynth.errors import ProblemError
+from romsynth.core.errors import ProblemError
 
 __all__ = ["LoadedYaml", "load_yaml_text", "MAX_FILE_BYTES", "MAX_NESTING"]
 

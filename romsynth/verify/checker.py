@@ -3,10 +3,11 @@
 A certificate is worth what its checker is worth. This module re-establishes every claim
 of a ``certificate.json`` from the problem file, without any solver and without trusting
 the certificate's derived data. It imports nothing from the synthesis code
-(``romsynth.synthesis``, ``romsynth.certify``, ``romsynth.theorem``, ``romsynth.exact``)
-and no solver; a test enforces this. What it shares with ``certify`` is the reading of
-the problem (``romsynth.spec``, ``romsynth.model``), the filter construction and the sound
-bounder, which are the objects the certificate speaks about.
+(``romsynth.interface``, ``romsynth.routes``, ``romsynth.theorem``, ``romsynth.pipeline``,
+``romsynth.core.exact``) and no solver; a test enforces this. What it shares with
+``certify`` is the reading of the problem (``romsynth.spec``, ``romsynth.model``), the
+filter construction and the sound bounder, which are the objects the certificate speaks
+about.
 
 Re-checked, each printed as one line (holds / FAILS, with the numbers):
 
@@ -46,9 +47,9 @@ from pathlib import Path
 import sympy as sp
 from flint import fmpq, fmpq_mat
 
-from romsynth.certificate import Certificate
-from romsynth.errors import ProblemError
-from romsynth.model import SymbolicModel, derive_model
+from romsynth.certificate.records import Certificate
+from romsynth.core.errors import ProblemError
+from romsynth.model.symbolic import SymbolicModel, derive_model
 from romsynth.spec.build import load_problem_bytes
 from romsynth.verify import claims
 
@@ -165,7 +166,7 @@ def verify(
 
 
 def _read_certificate(path: str | Path) -> Certificate:
-    """The strict reader (romsynth.certificate_schema): ProblemError names the JSON path."""
+    """The strict reader (romsynth.certificate.reader): ProblemError names the JSON path."""
     return Certificate.read(path)
 
 
@@ -217,7 +218,7 @@ def _run(ck: _Checker) -> None:
 
 def _check_code(ck: _Checker) -> None:
     """The code folder beside the certificate carries its digest, file by file."""
-    from romsynth.digest import check_code_folder
+    from romsynth.certificate.digest import check_code_folder
 
     if ck.certificate_path is None:
         return
@@ -252,7 +253,7 @@ def _derived(problem) -> SymbolicModel:
 @functools.lru_cache(maxsize=16)
 def _filter_of(problem):
     """The problem's ROM filter, built once per problem (the bounds and the start use it)."""
-    from romsynth.safety import problem_filter
+    from romsynth.filters.problem import problem_filter
 
     return problem_filter(problem)
 
@@ -333,7 +334,7 @@ def _with_interface(ck: _Checker, problem):
         return problem
     import dataclasses
 
-    from romsynth.errors import ExpressionError
+    from romsynth.core.errors import ExpressionError
     from romsynth.spec.expressions import parse_expression
 
     texts = ck.cert.interface.get("control")

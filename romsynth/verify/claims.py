@@ -11,7 +11,7 @@ Three classes of claim that the proofs in ``checker`` do not cover by themselves
   gains must be the problem's; a condition must carry the label of the method that
   establishes it, and every condition must be one this checker knows.
 - **Sentences.** The status, its summary, the guarantee, the scope and the notes are
-  rebuilt from the exact values verify re-established (``romsynth.explain``) and must be
+  rebuilt from the exact values verify re-established (``romsynth.certificate.explain``) and must be
   the certificate's, word for word.
 """
 
@@ -21,8 +21,8 @@ import math
 import re
 from fractions import Fraction
 
-from romsynth import explain
-from romsynth.certificate import PROOF_LABELS, status_of, status_sentence
+from romsynth.certificate import explain
+from romsynth.certificate.records import PROOF_LABELS, status_of, status_sentence
 
 __all__ = [
     "KNOWN_CONSTANTS",

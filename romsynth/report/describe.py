@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import sympy as sp
 
-from romsynth.model import LieDerivatives, SymbolicModel
+from romsynth.model.symbolic import LieDerivatives, SymbolicModel
 
 __all__ = ["describe_model", "describe_filter", "describe_synthesis"]
 

@@ -34,7 +34,7 @@ __all__ = [
     "rational_text",
 ]
 
-SCHEMA_VERSION = "2.0"  # read strictly by romsynth.certificate_schema
+SCHEMA_VERSION = "2.0"  # read strictly by romsynth.certificate.reader
 LABELS = ("symbolic", "sdp+check", "interval", "empirical", "sampled")
 PROOF_LABELS = frozenset({"symbolic", "sdp+check", "interval"})
 STATUSES = ("certified", "empirical", "not_certified", "refuted")
@@ -208,8 +208,8 @@ class Certificate:
 
     def summary_line(self) -> str:
         """One JSON line for scripts (``--json``); ``digest`` is the certificate digest
-        (:func:`romsynth.digest.certificate_digest` of this certificate's JSON)."""
-        from romsynth.digest import certificate_digest
+        (:func:`romsynth.certificate.digest.certificate_digest` of this certificate's JSON)."""
+        from romsynth.certificate.digest import certificate_digest
 
         keep = {q.name: q.value for q in self.constants}
         return json.dumps(
@@ -227,15 +227,15 @@ class Certificate:
 
     @staticmethod
     def from_json(text: str, source: str = "<certificate>") -> Certificate:
-        """Validate strictly (:func:`romsynth.certificate_schema.parse_certificate`);
+        """Validate strictly (:func:`romsynth.certificate.reader.parse_certificate`);
         ProblemError (exit 2) names ``source``, the JSON path and what was expected."""
-        from romsynth.certificate_schema import parse_certificate
+        from romsynth.certificate.reader import parse_certificate
 
         return parse_certificate(text, str(source))
 
     @staticmethod
     def read(path: str | Path) -> Certificate:
         """Read and validate ``certificate.json`` (see :meth:`from_json`)."""
-        from romsynth.certificate_schema import read_certificate
+        from romsynth.certificate.reader import read_certificate
 
         return read_certificate(path)

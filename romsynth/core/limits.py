@@ -25,7 +25,7 @@ size limit (``SIGXFSZ`` is ignored in the worker, so ``RLIMIT_FSIZE`` gives ``EF
 ``OverflowError`` or a ``FloatingPointError``.
 
 A killed worker's staging folder is removed at once (and would otherwise be removed by the
-next run, see :mod:`romsynth.output`). SIGINT and SIGTERM in the parent stop the worker
+next run, see :mod:`romsynth.core.output`). SIGINT and SIGTERM in the parent stop the worker
 the same way: the previous output folder stays as it was.
 """
 
@@ -48,7 +48,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from romsynth.errors import EXIT_BAD_INPUT, EXIT_INTERNAL
+from romsynth.core.errors import EXIT_BAD_INPUT, EXIT_INTERNAL
 
 __all__ = [
     "run_limited",

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from romsynth.model import SymbolicModel
-from romsynth.synthesis.error_dynamics import RouteRefusal, _disturbance
+from romsynth.model.error_dynamics import RouteRefusal, _disturbance
+from romsynth.model.symbolic import SymbolicModel
 
 __all__ = ["LocalErrorDynamics", "local_error_dynamics", "sector_bound", "SectorBounds"]
 
@@ -181,7 +181,7 @@ def _check_chart_invariant(p, chart) -> None:
 
 def _inverse_map(p, T, z, chart) -> dict:
     """x = Phi(y, z, r): the charted states from the chart, the rest solved affinely."""
-    from romsynth.charts import ChartError, inverse_map
+    from romsynth.model.charts import ChartError, inverse_map
 
     try:
         return inverse_map(p, list(T), list(p.rom.states), z)

@@ -23,31 +23,24 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from romsynth import __version__, exact, explain
-from romsynth import theorem as thm
-from romsynth.certificate import Certificate, Condition, Quantity, status_of, status_sentence
-from romsynth.model import SymbolicModel, derive_model
+from romsynth import __version__
+from romsynth.certificate import explain
+from romsynth.certificate.records import (
+    Certificate,
+    Condition,
+    Quantity,
+    status_of,
+    status_sentence,
+)
+from romsynth.core import exact
+from romsynth.model.symbolic import SymbolicModel, derive_model
+from romsynth.pipeline.context import CertifyOptions, Context
 from romsynth.spec.problem import Problem
+from romsynth.theorem import arithmetic as thm
 
-__all__ = ["CertifyOptions", "certify", "Progress"]
+__all__ = ["CertifyOptions", "CertifyRun", "Progress", "certify", "certify_run", "validate_run"]
 
 Progress = Callable[[str], None]
-
-
-@dataclass(frozen=True)
-class CertifyOptions:
-    """Budgets and choices of a certify run."""
-
-    # the box budget decides (reproducible whatever the machine's load); the time limit is
-    # only a safety net
-    bound_time: float = 60.0
-    bound_boxes: int = 3000
-    bound_rel_tol: float = 1e-2
-    validate: bool = False
-    validation_starts: int = 24
-    validation_horizon: float = 10.0
-    candidates: int = 7
-    command: str = ""
 
 
 def _quiet(_: str) -> None:
@@ -76,6 +69,8 @@ class _Run:
     sector_w: Fraction | None = None
     sector_rows: tuple | None = None  # (Lz, Lw) of the row-wise sector bound
     dynamics_local: object = None
+    dynamics: object = None  # the error dynamics, once derived
+    rom_filter: object = None  # the ROM filter, once built
     black_box: object = None
     delta_z: object = None  # d(y, z) of _delta_on_z, built once (d depends on z)
     started: float = field(default_factory=time.perf_counter)
@@ -90,19 +85,43 @@ class _Run:
         self.progress(f"[{time.perf_counter() - self.started:6.2f} s] {text}")
 
 
+@dataclass(frozen=True)
+class CertifyRun:
+    """A certify run: the certificate and the context of products it was built from.
+
+    The later stages (validation, code, report, the nominal run) read the products here
+    (the problem with its synthesized interface, the model, the ROM filter, the error
+    dynamics) instead of rebuilding them.
+    """
+
+    certificate: Certificate
+    context: Context
+
+
 def certify(
     problem: Problem,
     options: CertifyOptions | None = None,
     progress: Progress | None = None,
     black_box=None,
 ) -> Certificate:
-    """Run the certification pipeline on a validated problem and return the certificate.
+    """The certificate of :func:`certify_run` (no validation: see :func:`validate_run`)."""
+    return certify_run(problem, options, progress, black_box).certificate
+
+
+def certify_run(
+    problem: Problem,
+    options: CertifyOptions | None = None,
+    progress: Progress | None = None,
+    black_box=None,
+) -> CertifyRun:
+    """Run the certification pipeline on a validated problem: the certificate and products.
 
     ``black_box`` is the user's trusted callable ``k(x, r, r_ff) -> u`` for a problem whose
     interface is a black box (the empirical route).
     """
     options = options or CertifyOptions()
     progress = progress or _quiet
+    declared = problem
     problem, interface, refusal = _interface(problem)
     run = _Run(problem, derive_model(problem), options, progress)
     run.black_box = black_box
@@ -122,26 +141,42 @@ def certify(
             )
             raise _Stop
         _pipeline(run)
-    certificate = _finish(run)
-    if options.validate and certificate.status == "certified":
-        certificate = _validated(run, certificate)
-    return certificate
+    context = Context(
+        problem=problem,
+        options=options,
+        progress=progress,
+        black_box=black_box,
+        declared=declared,
+        interface=interface,
+        model=run.model,
+        rom_filter=run.rom_filter,
+        dynamics=run.dynamics_local or run.dynamics,
+        conditions=tuple(run.conditions),
+        constants=tuple(run.constants),
+        started=run.started,
+    )
+    return CertifyRun(_finish(run), context)
 
 
-def _validated(run: _Run, certificate: Certificate) -> Certificate:
+def validate_run(run: CertifyRun) -> CertifyRun:
+    """The validation stage: simulate from starts in W (certified runs only).
+
+    A violation turns the status into ``refuted``; any other certificate is returned
+    unchanged.
+    """
+    if run.certificate.status != "certified":
+        return run
+    return dataclasses.replace(run, certificate=_validated(run.context, run.certificate))
+
+
+def _validated(ctx: Context, certificate: Certificate) -> Certificate:
     """Simulate from starts in W; a violation turns the status into ``refuted``."""
-    import dataclasses
+    from romsynth.validation.runs import Claim, validate
 
-    from romsynth.safety import problem_filter
-    from romsynth.validation import Claim, validate
-
-    p = run.problem
-    from romsynth.synthesis.error_dynamics import error_dynamics
-
+    p = ctx.problem
     P = np.array(certificate.matrices["P"]["rows"], dtype=float)
-    dynamics = run.dynamics_local or error_dynamics(run.model)
     claim = Claim(
-        dynamics.expressions,
+        ctx.dynamics.expressions,
         P,
         certificate.constant("beta").value,
         certificate.constant("mu").value,
@@ -149,26 +184,26 @@ def _validated(run: _Run, certificate: Certificate) -> Certificate:
         certificate.V_polynomial(),
     )
     extra = (np.array([float(v) for v in p.start.point]),) if p.start.point else ()
-    run.stage(
-        f"validation: {run.options.validation_starts} starts in W, "
-        f"horizon {run.options.validation_horizon} s, then the falsifier"
+    ctx.stage(
+        f"validation: {ctx.options.validation_starts} starts in W, "
+        f"horizon {ctx.options.validation_horizon} s, then the falsifier"
     )
     result = validate(
         p,
-        problem_filter(p),
+        ctx.rom_filter,
         claim,
-        starts=run.options.validation_starts,
-        horizon=run.options.validation_horizon,
+        starts=ctx.options.validation_starts,
+        horizon=ctx.options.validation_horizon,
         extra_starts=extra,
     )
     record = result.record()
     if result.skipped:
-        run.progress(f"  validation skipped: {result.skipped}")
+        ctx.progress(f"  validation skipped: {result.skipped}")
     elif result.refuted:
         v = result.violations[0]
-        run.progress(f"  REFUTED: {v.kind} = {v.value:.6g} beyond {v.bound:.6g} from {v.start}")
+        ctx.progress(f"  REFUTED: {v.kind} = {v.value:.6g} beyond {v.bound:.6g} from {v.start}")
     else:
-        run.progress(
+        ctx.progress(
             f"  {result.runs} runs, worst margins h + c {result.worst_h_margin:.4g}, "
             f"beta - V {result.worst_V_margin:.4g}, B + c {result.worst_B_margin:.4g}; "
             f"falsifier {result.falsifier_evaluations} runs, no violation"
@@ -192,7 +227,7 @@ def _interface(problem: Problem) -> tuple[Problem, dict[str, object], str | None
     """Synthesize the interface when asked: (problem with k, record, refusal reason)."""
     if problem.interface.synthesis is None:
         return problem, {"method": "declared"}, None
-    from romsynth.synthesis.interface import SynthesisRefusal, synthesize_interface
+    from romsynth.interface.synthesis import SynthesisRefusal, synthesize_interface
 
     try:
         synthesized = synthesize_interface(problem)
@@ -286,7 +321,7 @@ def _check_route(run: _Run) -> None:
 
 
 def _build_filter(run: _Run):
-    from romsynth.safety import problem_filter
+    from romsynth.filters.problem import problem_filter
 
     p = run.problem
     s = p.safety
@@ -325,12 +360,13 @@ def _build_filter(run: _Run):
         if not exact_rom:
             raise _Stop
     run.stage(f"filter: {s.filter.kind}, tau = {s.filter.tau}")
-    return problem_filter(p)
+    run.rom_filter = problem_filter(p)
+    return run.rom_filter
 
 
 def _error_dynamics(run: _Run):
-    from romsynth.synthesis.error_dynamics import RouteRefusal, error_dynamics
-    from romsynth.synthesis.local import local_error_dynamics
+    from romsynth.model.error_dynamics import RouteRefusal, error_dynamics
+    from romsynth.routes.local import local_error_dynamics
 
     route = run.problem.certificate.route
     local = route in ("local", "sos")
@@ -371,6 +407,7 @@ def _error_dynamics(run: _Run):
     )
     if local:
         run.dynamics_local = dynamics
+    run.dynamics = dynamics
     run.coordinates = tuple(
         {"name": n, "expr": sp.sstr(e), "bound": None if b is None else sp.sstr(b)}
         for n, e, b in zip(dynamics.names, dynamics.expressions, dynamics.bounds, strict=True)
@@ -383,7 +420,7 @@ def _error_dynamics(run: _Run):
 
 def _require_polynomial(dynamics) -> None:
     """The SOS route needs phi polynomial in z with rational coefficients, free of w."""
-    from romsynth.synthesis.error_dynamics import RouteRefusal
+    from romsynth.model.error_dynamics import RouteRefusal
 
     if dynamics.phi_depends_on_w:
         raise RouteRefusal("the SOS route needs a remainder phi(z) that does not depend on w")
@@ -399,7 +436,7 @@ def _require_polynomial(dynamics) -> None:
 
 def _sector(run: _Run, dynamics) -> None:
     """The sector bound ||phi|| <= L ||z|| (+ L_w ||w||) on the domain, by the sound bounder."""
-    from romsynth.synthesis.local import sector_bound
+    from romsynth.routes.local import sector_bound
 
     run.dynamics_local = dynamics
     if (
@@ -432,7 +469,7 @@ def _sector(run: _Run, dynamics) -> None:
 
 def _row_sector(run: _Run, dynamics) -> None:
     """|phi_i| <= sum_j L_ij |z_j| (+ Lw_ik |w_k|): every entry bounded soundly."""
-    from romsynth.synthesis.local import row_sector_bounds
+    from romsynth.routes.local import row_sector_bounds
 
     bounds = row_sector_bounds(dynamics)
     Lz, Lw = bounds.matrices()
@@ -544,7 +581,7 @@ def _matrix_record(m: object) -> dict[str, object]:
 
 
 def _stability(run: _Run, dynamics) -> float:
-    from romsynth.synthesis.lmi import max_decay
+    from romsynth.routes.lmi import max_decay
 
     A = np.array(dynamics.A, dtype=float)
     top = max_decay(A)
@@ -583,17 +620,17 @@ def _stability(run: _Run, dynamics) -> float:
 
 
 def _sweep(run: _Run, dynamics, top: float):
-    from romsynth.synthesis.lmi import BoundedRealProgram, SectorProgram, decay_grid
+    from romsynth.routes.lmi import BoundedRealProgram, SectorProgram, decay_grid
 
     p = run.problem
     E = dynamics.E if not _w_vanishes(run, dynamics) else sp.zeros(dynamics.size, 0)
     solver = str(p.certificate.option("solver"))
     if p.certificate.route == "local" and run.sector_rows is not None:
-        from romsynth.synthesis.sector import RowSectorProgram
+        from romsynth.routes.sector import RowSectorProgram
 
         program = RowSectorProgram(dynamics.A, E, dynamics.C, *run.sector_rows, solver=solver)
     elif p.certificate.route == "local" and run.sector_w is not None:
-        from romsynth.synthesis.sector import JointSectorProgram
+        from romsynth.routes.sector import JointSectorProgram
 
         program = JointSectorProgram(
             dynamics.A, E, dynamics.C, float(run.sector), float(run.sector_w), solver
@@ -648,7 +685,7 @@ def _sweep(run: _Run, dynamics, top: float):
 
 def _sos_program(run: _Run, dynamics, E):
     """The SOS simulation-function program for zdot = A z + phi(z) + E w on the domain."""
-    from romsynth.synthesis.sos import SosSimulationProgram
+    from romsynth.routes.sos import SosSimulationProgram
 
     z = sp.Matrix(dynamics.symbols)
     f = [sp.expand(e) for e in dynamics.A * z + dynamics.phi]
@@ -662,14 +699,14 @@ def _sos_program(run: _Run, dynamics, E):
 def _sector_tolerance(run: _Run, dynamics, E, solver: str, lam: float, steps: int = 12) -> str:
     """The clashing numbers of a failed sector LMI: the largest fraction t of the sound
     sector bounds (L, L_w) for which the LMI still passes the exact check at lambda."""
-    from romsynth.synthesis.lmi import SectorProgram
-    from romsynth.synthesis.sector import JointSectorProgram
+    from romsynth.routes.lmi import SectorProgram
+    from romsynth.routes.sector import JointSectorProgram
 
     L, Lw = float(run.sector), None if run.sector_w is None else float(run.sector_w)
 
     def passes(t: float) -> bool:
         if run.sector_rows is not None:
-            from romsynth.synthesis.sector import RowSectorProgram
+            from romsynth.routes.sector import RowSectorProgram
 
             Lz_, Lw_ = ([[t * float(v) for v in r] for r in m] for m in run.sector_rows)
             program = RowSectorProgram(dynamics.A, E, dynamics.C, Lz_, Lw_, solver)
@@ -847,7 +884,7 @@ def _fmt(value: Fraction | float | None) -> str:
 
 def _region_cap(run: _Run, rom_filter) -> float:
     """The largest cbar for which Y_cbar stays clear of {a = 0, b >= 0} (sampled screen)."""
-    from romsynth.filters import Region, issf_check
+    from romsynth.filters.rom import Region, issf_check
 
     box = _workspace_bounds(run)
     h_min = _h_min_on_box(run, rom_filter, box)
@@ -1140,7 +1177,7 @@ def _delta_on_z(run: _Run, rom_filter, dynamics) -> _DeltaOnZ | None:
 
 
 def _build_delta_on_z(run: _Run, rom_filter, dynamics, outside: tuple[str, ...]) -> _DeltaOnZ:
-    from romsynth.charts import ChartError, inverse_map
+    from romsynth.model.charts import ChartError, inverse_map
 
     p = run.problem
     d = run.model.discrepancy
@@ -2287,8 +2324,8 @@ def _guarantee(run: _Run, rom_filter, c: Fraction, mu: Fraction, cbar: float) ->
 
 def _empirical(run: _Run, rom_filter) -> None:
     """The paper's Remark: lambda and iota fitted on simulations; labelled empirical."""
-    from romsynth.simulation import build_closed_loop
-    from romsynth.synthesis.empirical import fit_decay, output_map
+    from romsynth.routes.empirical import fit_decay, output_map
+    from romsynth.simulation.closed_loop import build_closed_loop
 
     p = run.problem
     coords = p.certificate.error_coordinates

@@ -31,9 +31,9 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from romsynth.model import derive_model
+from romsynth.model.error_dynamics import RouteRefusal, open_loop_error_dynamics
+from romsynth.model.symbolic import derive_model
 from romsynth.spec.problem import Problem
-from romsynth.synthesis.error_dynamics import RouteRefusal, open_loop_error_dynamics
 
 __all__ = ["SynthesizedInterface", "synthesize_interface", "SynthesisRefusal"]
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 
-from romsynth.errors import EXIT_BAD_INPUT, RomsynthError
+from romsynth.core.errors import EXIT_BAD_INPUT, RomsynthError
 
 __all__ = [
     "MANIFEST",

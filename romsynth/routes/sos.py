@@ -37,7 +37,7 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from romsynth import exact
+from romsynth.core import exact
 from romsynth.sos.basis import monomials
 from romsynth.sos.check import (
     NUMERICAL,
@@ -61,7 +61,7 @@ ROUND_BITS = 48
 
 @dataclass(frozen=True)
 class SosAnswer:
-    """One solve at a fixed lambda (mirrors :class:`romsynth.synthesis.lmi.LmiAnswer`).
+    """One solve at a fixed lambda (mirrors :class:`romsynth.routes.lmi.LmiAnswer`).
 
     ``status`` is the solver's own word (advice only). ``V`` holds the coefficients of the
     monomials ``V_basis`` (in z), ``P`` is P_low, ``solution`` every block and Gram matrix.

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from romsynth.certificate import Certificate
+from romsynth.certificate.records import Certificate
 from romsynth.spec.problem import Problem
 
 __all__ = ["write_nominal"]
@@ -24,9 +24,9 @@ def write_nominal(
     folder: Path, problem: Problem, certificate: Certificate, horizon: float = 10.0
 ) -> Path | None:
     """Simulate from the start and write ``folder/data/nominal.npz`` (module docstring)."""
-    from romsynth.safety import problem_filter
-    from romsynth.simulation import build_closed_loop, certificate_monitor, simulate
-    from romsynth.sweep import cert_problem
+    from romsynth.filters.problem import problem_filter
+    from romsynth.pipeline.sweep import cert_problem
+    from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
 
     needed = ("beta", "mu", "c", "lambda", "iota", "rho")
     values = {n: certificate.constant(n) for n in needed}

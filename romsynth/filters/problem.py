@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from romsynth.filters import (
+from romsynth.filters.rom import (
     IssfCheck,
     Region,
     RomFilter,

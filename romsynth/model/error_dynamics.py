@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from romsynth.errors import RomsynthError
-from romsynth.model import SymbolicModel
+from romsynth.core.errors import RomsynthError
+from romsynth.model.symbolic import SymbolicModel
 
 __all__ = [
     "ErrorDynamics",

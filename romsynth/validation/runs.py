@@ -21,11 +21,18 @@ import numpy as np
 import sympy as sp
 from scipy.optimize import minimize
 
-from romsynth.filters import RomFilter
-from romsynth.simulation import ClosedLoop, Monitor, Trajectory, build_closed_loop, simulate
+from romsynth.filters.rom import RomFilter
+from romsynth.simulation.closed_loop import (
+    ClosedLoop,
+    Monitor,
+    Trajectory,
+    build_closed_loop,
+    simulate,
+)
+from romsynth.simulation.starts import StartMap
 from romsynth.spec.problem import Problem
 
-__all__ = ["Claim", "Violation", "Validation", "validate", "StartMap"]
+__all__ = ["Claim", "Violation", "Validation", "validate"]
 
 LOOSE = (1e-7, 1e-9)
 TIGHT = (1e-10, 1e-12)
@@ -49,7 +56,7 @@ class Claim:
         top = np.sqrt(level / float(d @ self.P @ d))  # V >= z'Pz >= level there
         if self.V_poly is None:
             return top * d
-        from romsynth.simulation import polynomial_values
+        from romsynth.simulation.closed_loop import polynomial_values
 
         low, high = 0.0, top
         for _ in range(60):
@@ -98,34 +105,8 @@ class Validation:
         return asdict(self)
 
 
-class StartMap:
-    """x = Phi(y, z, r): the exact inverse of x -> (pi(x), T(x, r)), on a declared chart."""
-
-    def __init__(self, problem: Problem, expressions: tuple[sp.Expr, ...]) -> None:
-        from romsynth.charts import ChartError, inverse_map
-
-        x = list(problem.fom.states)
-        y = [sp.Symbol(f"_y{i}", real=True) for i in range(len(problem.rom.states))]
-        z = [sp.Symbol(f"_z{i}", real=True) for i in range(len(expressions))]
-        try:
-            solution = inverse_map(problem, expressions, y, z)
-        except ChartError as exc:
-            self.ok, self.reason = False, f"{exc}: starts in W cannot be sampled"
-            return
-        self.ok, self.reason = True, None
-        r = list(problem.interface.reference)
-        r_ff = list(problem.interface.feedforward or ())
-        if any(solution[s].free_symbols & set(r_ff) for s in x):
-            self.ok, self.reason = False, "the start map depends on r_ff: not sampled"
-            return
-        self._f = sp.lambdify([y, z, r], [solution[s] for s in x], "numpy")
-
-    def __call__(self, y: np.ndarray, z: np.ndarray, r: np.ndarray) -> np.ndarray:
-        return np.array(self._f(list(y), list(z), list(r)), dtype=float)
-
-
 def _monitor(problem: Problem, claim: Claim) -> Monitor:
-    from romsynth.simulation import certificate_monitor
+    from romsynth.simulation.closed_loop import certificate_monitor
 
     return certificate_monitor(
         problem, claim.expressions, claim.P, claim.beta, claim.mu, claim.c, claim.V_poly

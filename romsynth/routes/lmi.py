@@ -16,13 +16,13 @@ built once with cvxpy Parameters. Solver answers are advice: only :func:`check_s
 turns them into a condition labelled ``sdp+check``.
 
 Solver faults (docs/security.md): no usable solver installed raises
-:class:`~romsynth.errors.SolverUnavailableError` (exit 3, naming the solver); a
+:class:`~romsynth.core.errors.SolverUnavailableError` (exit 3, naming the solver); a
 ``SolverError`` or an answer the check refuses moves on to the fallback solver (SCS),
 and the answer records which solver gave it (``solver``) and what failed before
 (``fallback``); ``optimal_inaccurate`` answers are kept as advice for the exact check;
 an answer holding NaN or inf (or a singular Q) is no answer; ``infeasible`` is no answer
 and ends the attempt at that lambda. Non-finite problem data (A, E, C beyond floating-point
-range) is bad input: :class:`~romsynth.errors.ProblemError` (exit 2).
+range) is bad input: :class:`~romsynth.core.errors.ProblemError` (exit 2).
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from romsynth import exact
-from romsynth.errors import ProblemError, SolverUnavailableError
+from romsynth.core import exact
+from romsynth.core.errors import ProblemError, SolverUnavailableError
 
 __all__ = [
     "SectorProgram",

@@ -22,7 +22,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from romsynth.filters import RomFilter, _matrix_to_casadi, _to_casadi
+from romsynth.filters.rom import RomFilter, _matrix_to_casadi, _to_casadi
 from romsynth.spec.problem import Problem
 
 __all__ = [

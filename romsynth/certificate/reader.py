@@ -6,7 +6,7 @@ by a pydantic model (strict: no coercion, unknown fields refused, frozen). verif
 report and ``romsynth emit`` read a certificate only through :func:`read_certificate` /
 :func:`parse_certificate` (``Certificate.read`` and ``Certificate.from_json`` are thin
 wrappers), which validate against these models and then build the dataclasses of
-:mod:`romsynth.certificate`.
+:mod:`romsynth.certificate.records`.
 
 Rules:
 
@@ -14,11 +14,11 @@ Rules:
   would accept them), integers are integers, booleans are ``true`` / ``false``;
 - every ``exact`` value is an exact rational ``p`` or ``p/q`` (decimal integers, ``q`` not
   zero, at most :data:`MAX_DIGITS` digits each);
-- ``schema_version`` is exactly :data:`romsynth.certificate.SCHEMA_VERSION`;
+- ``schema_version`` is exactly :data:`romsynth.certificate.records.SCHEMA_VERSION`;
 - a missing field, an unknown field, an array where an object belongs (or the reverse) is
   refused.
 
-Any failure is a :class:`romsynth.errors.ProblemError` (exit code 2) naming the file, the
+Any failure is a :class:`romsynth.core.errors.ProblemError` (exit code 2) naming the file, the
 JSON path (``conditions[3].margin``, ``matrices.P.exact[0][1]``) and what was expected.
 
 Some records are *advisory*: evidence or provenance that verify never relies on (marked
@@ -49,8 +49,8 @@ from pydantic import (
     model_validator,
 )
 
-from romsynth.certificate import SCHEMA_VERSION, Certificate, Condition, Quantity
-from romsynth.errors import ProblemError
+from romsynth.certificate.records import SCHEMA_VERSION, Certificate, Condition, Quantity
+from romsynth.core.errors import ProblemError
 
 __all__ = [
     "READABLE_VERSIONS",
@@ -194,7 +194,7 @@ class ConditionExact(_Model):
 
 
 class ConditionModel(_Model):
-    """One condition (``romsynth.certificate.Condition``)."""
+    """One condition (``romsynth.certificate.records.Condition``)."""
 
     key: str
     title: str
@@ -208,7 +208,7 @@ class ConditionModel(_Model):
 
 
 class QuantityModel(_Model):
-    """One constant (``romsynth.certificate.Quantity``)."""
+    """One constant (``romsynth.certificate.records.Quantity``)."""
 
     name: str
     value: float | None
@@ -309,7 +309,7 @@ class ViolationRecord(_Model):
 
 
 class ValidationRecord(_Model):
-    """Validation by simulation (romsynth.validation.Validation)."""
+    """Validation by simulation (romsynth.validation.runs.Validation)."""
 
     runs: int
     horizon: float
@@ -400,7 +400,7 @@ class CodeRecord(_Model):
 
 
 class CertificateModel(_Model):
-    """``certificate.json`` (``romsynth.certificate.Certificate``), schema version 2.0."""
+    """``certificate.json`` (``romsynth.certificate.records.Certificate``), schema version 2.0."""
 
     problem: str
     problem_file: str = _advisory(

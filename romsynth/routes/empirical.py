@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from romsynth.filters import RomFilter
-from romsynth.simulation import ClosedLoop, certificate_monitor, simulate
+from romsynth.filters.rom import RomFilter
+from romsynth.simulation.closed_loop import ClosedLoop, certificate_monitor, simulate
 from romsynth.spec.problem import Problem
 
 __all__ = ["EmpiricalFit", "fit_decay", "output_map"]
@@ -40,7 +40,7 @@ class EmpiricalFit:
 
 
 def _starts(problem: Problem, rom_filter: RomFilter, expressions, bounds, count, rng):
-    from romsynth.validation import StartMap
+    from romsynth.simulation.starts import StartMap
 
     start_map = StartMap(problem, tuple(expressions))
     if not start_map.ok:
@@ -110,7 +110,7 @@ def _edge(decays: np.ndarray, iotas: np.ndarray, scale: float) -> float:
 
 def output_map(problem: Problem, expressions: tuple[sp.Expr, ...]) -> sp.ImmutableMatrix | None:
     """C with psi(x) - r = C z, through the inverse of x -> (pi(x), T(x, r)); None if not."""
-    from romsynth.charts import ChartError, inverse_map
+    from romsynth.model.charts import ChartError, inverse_map
 
     y = [sp.Symbol(f"_y{i}", real=True) for i in range(len(problem.rom.states))]
     z = [sp.Symbol(f"_z{i}", real=True) for i in range(len(expressions))]

@@ -26,8 +26,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from romsynth import exact
-from romsynth.synthesis.lmi import ETA, LmiAnswer, LmiCheck, _solver_order, check_solution
+from romsynth.core import exact
+from romsynth.routes.lmi import ETA, LmiAnswer, LmiCheck, _solver_order, check_solution
 
 __all__ = ["JointSectorProgram", "JointSectorCheck", "check_joint_sector_solution"]
 

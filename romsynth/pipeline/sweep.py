@@ -17,10 +17,10 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
-from romsynth.certificate import Certificate
-from romsynth.certify import CertifyOptions, Progress, certify
-from romsynth.safety import problem_filter
-from romsynth.simulation import Trajectory, build_closed_loop, simulate
+from romsynth.certificate.records import Certificate
+from romsynth.filters.problem import problem_filter
+from romsynth.pipeline.certify import CertifyOptions, Progress, certify
+from romsynth.simulation.closed_loop import Trajectory, build_closed_loop, simulate
 from romsynth.spec.problem import Problem
 
 __all__ = [
@@ -132,7 +132,7 @@ def cert_problem(problem: Problem) -> Problem:
     """The problem with its interface synthesized when it asks for that."""
     if problem.interface.synthesis is None:
         return problem
-    from romsynth.synthesis.interface import synthesize_interface
+    from romsynth.interface.synthesis import synthesize_interface
 
     return synthesize_interface(problem).problem
 

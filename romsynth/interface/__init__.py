@@ -1,0 +1,1 @@
+"""Interface synthesis: the tracking controller k when the problem asks for it."""

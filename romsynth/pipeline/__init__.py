@@ -1,0 +1,1 @@
+"""The certify pipeline: the stages, their typed products, and the chain that runs them."""

@@ -1,0 +1,1 @@
+"""Theorem 2 of the paper: its exact arithmetic and the searches that choose its constants."""

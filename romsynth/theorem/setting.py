@@ -1,0 +1,103 @@
+"""What the searches of Theorem 2 read: the problem and the products of the earlier stages.
+
+A :class:`Setting` is built once per run by the theorem's stage from the context. It is
+frozen; the few derived values that are costly and used many times (the workspace box,
+the enclosure of the start's error coordinates, d written in (y, z)) are computed on
+first use and kept (``functools.cached_property``: pure functions of the fields).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import sympy as sp
+
+__all__ = ["Setting", "w_vanishes"]
+
+
+def w_vanishes(model: Any, dynamics: Any) -> bool:
+    """w = rdot - r_ff = J_kappa d vanishes identically when d = 0 is proved."""
+    return dynamics.w_kind == "jkd" and model.discrepancy.verdict.exact
+
+
+@dataclass(frozen=True, eq=False)
+class Setting:
+    """The problem, its model, ROM filter and error dynamics, the options and progress."""
+
+    problem: Any
+    model: Any
+    rom_filter: Any
+    dynamics: Any
+    options: Any
+    progress: Callable[[str], None]
+    stage: Callable[[str], None]
+
+    @functools.cached_property
+    def box(self):
+        """The workspace Y as a bounder box."""
+        from romsynth.bounds import Box
+
+        ws = self.problem.certificate.workspace
+        return Box(
+            tuple(ws.symbols),
+            tuple(float(v) for v in ws.lower),
+            tuple(float(v) for v in ws.upper),
+        )
+
+    @property
+    def budget(self) -> dict[str, float | int]:
+        return self.options.budget
+
+    @property
+    def w_vanishes(self) -> bool:
+        return w_vanishes(self.model, self.dynamics)
+
+    def region(self, h: sp.Expr, cbar: float) -> tuple[sp.Expr, sp.Expr]:
+        """Y_cbar = {h >= -cbar} as the bounder's region."""
+        return (h, sp.Float(cbar) if cbar else sp.Integer(0))
+
+    @functools.cached_property
+    def start_y(self) -> list[float]:
+        """pi(x0) of the declared start point."""
+        p = self.problem
+        x0 = dict(zip(p.fom.states, p.start.point, strict=True))
+        return [float(e.subs(x0)) for e in p.rom.state_projection]
+
+    @functools.cached_property
+    def start_z(self) -> tuple[tuple[Fraction, Fraction], ...] | None:
+        """[lo_i, hi_i] (Fractions) enclosing each z0_i = T_i(x0, kappa(pi(x0))), or None."""
+        from romsynth.bounds import Box, inf, sup
+        from romsynth.core import exact
+
+        p = self.problem
+        x0 = dict(zip(p.fom.states, p.start.point, strict=True))
+        r_sub = dict(zip(p.interface.reference, self.rom_filter.kappa, strict=True))
+        y0 = self.start_y
+        box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
+        out = []
+        for e in self.dynamics.expressions:
+            zi = sp.sympify(e).subs(x0).subs(r_sub)
+            hi = sup(zi, box, quantity="z0", time_limit=2.0).rigorous
+            lo = inf(zi, box, quantity="z0", time_limit=2.0).rigorous
+            if hi is None or lo is None:
+                return None
+            out.append((exact.to_fraction(lo), exact.to_fraction(hi)))
+        return tuple(out)
+
+    def start_z0(self) -> sp.ImmutableMatrix:
+        """z0 = T(x0, kappa(pi(x0))) as expressions in y (evaluated at pi(x0) by the bounder)."""
+        p = self.problem
+        x0 = dict(zip(p.fom.states, p.start.point, strict=True))
+        r_sub = dict(zip(p.interface.reference, self.rom_filter.kappa, strict=True))
+        return sp.ImmutableMatrix([e.subs(x0).subs(r_sub) for e in self.dynamics.expressions])
+
+    @functools.cached_property
+    def delta_on_z(self):
+        """d written in (y, z) when it reads states outside pi(x) (``region.DeltaOnZ``)."""
+        from romsynth.theorem.region import delta_on_z
+
+        return delta_on_z(self)

@@ -1,0 +1,1 @@
+"""Validation by simulation: trying to refute a certificate, and the nominal run."""
