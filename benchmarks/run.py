@@ -904,7 +904,8 @@ NOTES: list[str] = [
     "takes 0.06-0.26 s on a cold start and about "
     "5 ms once sympy's cache is warm, and is under 1 s of current_drift's 21 s certify "
     "(profiled): no avoidable symbolic work there, so neither file was changed (caching "
-    "problem_filter, called 4 times per CLI run, would save under 0.3 s).",
+    "problem_filter, then called 4 times per CLI run, would have saved under 0.3 s; since #19 "
+    "a certify run builds it once and passes it on).",
     "Follow-up (symbolic, quadrotor): local_error_dynamics (romsynth/routes/local.py) "
     "spends ~3 s in sympy simplify (_tidy) and Jacobians of the full closed loop before "
     "the cheap stability check fails; deriving A = dG/dz at 0 and checking -2 max Re "
@@ -912,7 +913,7 @@ NOTES: list[str] = [
     "quadrotor fail in well under a second.",
     "Follow-up (code, the slowest stage of most cold CLI runs): verify_emitted builds "
     "high-precision reference tables with mpmath (romsynth/emit/reference.py, ~23,700 rows, "
-    "~65% of the stage when profiled) and cli._margin_vs_rounding runs an interval bound "
+    "~65% of the stage when profiled) and emit.stage.margin_vs_rounding runs an interval bound "
     "(~1.9 s); fewer reference points, a vectorised reference or a cache keyed by the "
     "certificate would cut most of it.",
     "Follow-up (validation): scipy's RK45 calls a casadi Function once per right-hand side "

@@ -26,13 +26,13 @@ QUICK_OUT = ROOT / "benchmarks" / "results" / "quick" / "simulate_timing.json"
 sys.path.insert(0, str(ROOT))
 
 from romsynth.filters.problem import problem_filter  # noqa: E402
-from romsynth.pipeline.sweep import cert_problem  # noqa: E402
+from romsynth.interface.synthesis import with_interface  # noqa: E402
 from romsynth.simulation.closed_loop import build_closed_loop, simulate  # noqa: E402
 from romsynth.spec import load_problem  # noqa: E402
 
 
 def time_problem(path: Path, repeats: int, horizon: float) -> dict[str, object]:
-    problem = cert_problem(load_problem(path))
+    problem = with_interface(load_problem(path))
     rom_filter = problem_filter(problem)
     builds, runs = [], []
     for _ in range(repeats):

@@ -237,7 +237,7 @@ def test_a_failing_run_leaves_the_previous_folder_as_it_was(tmp_path, monkeypatc
     def boom(*args, **kwargs):
         raise RuntimeError("solver crashed")
 
-    monkeypatch.setattr("romsynth.pipeline.certify.certify", boom)
+    monkeypatch.setattr("romsynth.pipeline.certify.certify_run", boom)
     code = main(["certify", str(PROBLEMS / "double_integrator.yaml"), "--out", str(out), "--quiet"])
     assert code == 3
     assert (out / "certificate.json").read_text() == "previous"

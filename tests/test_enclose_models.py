@@ -87,6 +87,9 @@ def _problems(draw, dims):
         exprs = [sp.sympify(_tree(draw, variables, draw(st.integers(1, 4)))) for _ in range(2)]
     except (ValueError, TypeError):  # sympy cannot build Max/Min of an infinite constant
         assume(False)
+    # sympy may rewrite a composition outside the evaluator's language (Abs(exp(u)) becomes
+    # exp(re(u))): the evaluator refuses re/im (NotImplementedError), which is not this property
+    assume(not any(e.has(sp.re, sp.im) for e in exprs))
     lo, hi = [], []
     for _ in range(n):
         centre = Fraction(draw(st.integers(-24, 24)), 8)

@@ -303,7 +303,7 @@ def test_failures_in_certify_are_exit_3_naming_the_stage(
 ) -> None:
     import romsynth.pipeline.certify
 
-    monkeypatch.setattr(romsynth.pipeline.certify, "certify", _certify_raising(exc))
+    monkeypatch.setattr(romsynth.pipeline.certify, "certify_run", _certify_raising(exc))
     out = tmp_path / "out"
     code = main(["certify", str(PROBLEMS / "double_integrator.yaml"), "--out", str(out),
                  "--no-validate", "--quiet"])  # fmt: skip

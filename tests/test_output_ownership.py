@@ -75,20 +75,29 @@ def stubs(template, monkeypatch) -> dict[str, int]:
     return _stub_stages(template, monkeypatch)
 
 
+def _run_of(certificate, problem, options, progress):
+    """A certify run that returns ``certificate`` (its products built by the later stages)."""
+    from romsynth.core.stage import CertifyOptions, Context
+    from romsynth.pipeline.certify import CertifyRun
+
+    options = options or CertifyOptions()
+    return CertifyRun(certificate, Context(problem, options, declared=problem))
+
+
 def _stub_stages(template, monkeypatch) -> dict[str, int]:
     certificate = Certificate.read(template / "certificate.json")
     calls = {"certify": 0}
 
-    def fake_certify(problem, options, progress, black_box=None):
+    def fake_certify(problem, options=None, progress=None, black_box=None):
         calls["certify"] += 1
-        return certificate
+        return _run_of(certificate, problem, options, progress)
 
     def fake_emit(folder, problem, cert):
         (folder / "code").mkdir(exist_ok=True)
         (folder / "code" / "stub.txt").write_text("code stage stubbed\n")
         return cert, True
 
-    monkeypatch.setattr("romsynth.pipeline.certify.certify", fake_certify)
+    monkeypatch.setattr("romsynth.pipeline.certify.certify_run", fake_certify)
     monkeypatch.setattr("romsynth.cli._emit_into", fake_emit)
     return calls
 
@@ -285,10 +294,10 @@ def test_a_file_dropped_in_during_the_run_is_refused_at_commit(
     def a_user_writes():
         (folder / "late.txt").write_text("written while certify ran")
 
-    def fake_certify(problem, options, progress, black_box=None):
+    def fake_certify(problem, options=None, progress=None, black_box=None):
         if stage == "certify":
             a_user_writes()
-        return certificate
+        return _run_of(certificate, problem, options, progress)
 
     def fake_emit(staging, problem, cert):
         assert staging.name.startswith(".staging-di-"), "inside the staging folder"
@@ -303,7 +312,7 @@ def test_a_file_dropped_in_during_the_run_is_refused_at_commit(
         if self.final == folder.resolve():
             committed["swapped"] = True  # (seen in this process only)
 
-    monkeypatch.setattr("romsynth.pipeline.certify.certify", fake_certify)
+    monkeypatch.setattr("romsynth.pipeline.certify.certify_run", fake_certify)
     monkeypatch.setattr("romsynth.cli._emit_into", fake_emit)
     monkeypatch.setattr(OutputFolder, "commit", commit)
     before = _tree(tmp_path)

@@ -350,14 +350,15 @@ def test_code_folder_is_listed_and_checked(reports, tmp_path):
 
 def test_constant_without_value_is_printed_as_absent(reports, tmp_path):
     folder, certificate, _, path = reports["double_integrator"]
-    extra = Quantity("A9", None, "sampled", "no sound bound", lower=1.5)
+    assert certificate.constant("A0") is None  # (w = J_kappa d: no A0 on this problem)
+    extra = Quantity("A0", None, "sampled", "no sound bound", lower=1.5)
     cert = dataclasses.replace(certificate, constants=certificate.constants + (extra,))
     copy = tmp_path / "report"
     copy.mkdir()
     (copy / "certificate.json").write_text(cert.to_json())
     files = write_report(copy, problem_path=path)
     rows = _parse(files.html.read_text(encoding="utf-8")).rows
-    assert ["A9", "-"] in [row[:2] for row in rows]
+    assert ["A0", "-"] in [row[:2] for row in rows]
 
 
 def test_reads_what_certify_writes(reports, tmp_path):
@@ -372,3 +373,9 @@ def test_reads_what_certify_writes(reports, tmp_path):
     files = write_report(copy, problem_path=path)
     assert files.warnings == ()
     assert {"trajectory", "barrier", "lemma1"} <= {p.stem for p in files.figures}
+
+
+def test_a_constant_no_module_owns_cannot_be_made() -> None:
+    """Every constant's name is one of the registry (romsynth.certificate.constants)."""
+    with pytest.raises(KeyError, match="'A9' is not a certificate constant"):
+        Quantity("A9", None, "sampled", "no sound bound")

@@ -14,6 +14,7 @@ import pytest
 
 from romsynth.certificate import explain
 from romsynth.cli import main
+from romsynth.core.errors import ProblemError
 from romsynth.pipeline.certify import CertifyOptions, certify
 from romsynth.spec import load_problem
 from romsynth.verify import verify
@@ -140,10 +141,18 @@ def test_declared_alpha_differs(drift, tmp_path) -> None:
     _rejected(tmp_path, _forge(drift, alpha=Fraction(1, 2)), "declared_gains", "constants[alpha]")
 
 
-def test_an_unknown_constant(drift, tmp_path) -> None:
+def test_an_unknown_constant(drift, tmp_path, capsys) -> None:
+    """A constant no module owns (romsynth.certificate.constants) is refused on reading:
+    exit 2, naming the file, the field and the names a certificate may state."""
     data = json.loads(json.dumps(drift))
     data["constants"].append(dict(data["constants"][0], name="kappa_max"))
-    _rejected(tmp_path, data, "constants_known")
+    path = tmp_path / "certificate.json"
+    path.write_text(json.dumps(data))
+    index = len(data["constants"]) - 1
+    with pytest.raises(ProblemError, match=rf"constants\[{index}\]\.name: expected 'L'.*kappa_max"):
+        verify(path, DRIFT)
+    assert main(["verify", str(path), str(DRIFT)]) == 2
+    assert "certificate.json" in capsys.readouterr().err
 
 
 def test_a_condition_relabelled_as_symbolic(drift, tmp_path) -> None:

@@ -250,28 +250,17 @@ def _convex_form(
         return None
     a, b = arb(lo), arb(hi)
     span = a.union(b)
-    curvature = d2f(span)
-    if not curvature.is_finite():
-        return None
-    if curvature >= 0:
-        convex = True
-    elif curvature <= 0:
-        convex = False
-    else:
+    convex = _is_convex(d2f, span)
+    if convex is None:
         return None
     fa, fb = f(a), f(b)
     if not (fa.is_finite() and fb.is_finite()):
         return None
     alpha = ((fb - fa) / (b - a)).mid()
     beta = (fa - alpha * a).mid()
-    t = None
-    if tangent is not None:
-        with contextlib.suppress(ValueError, ArithmeticError):
-            t = tangent(float(alpha), lo, hi)
-    if t is None or not lo <= t <= hi:
-        t = _tangent_crossing(df, alpha, a, b, lo, hi)
-        if t is None:
-            return None
+    t = _touch_point(df, tangent, alpha, a, b, lo, hi)
+    if t is None:
+        return None
     tb = arb(t)
     gt = f(tb) - alpha * tb - beta
     dgt = df(tb) - alpha
@@ -288,6 +277,37 @@ def _convex_form(
     coefs = tuple(alpha * c for c in x.coefs)
     err = _mag(alpha) * x.err + remainder.rad()
     return Affine(c0, coefs, err, f_range).tightened()
+
+
+def _is_convex(d2f: Unary, span: arb) -> bool | None:
+    """True where ``f'' >= 0`` on ``span`` is proved, False where ``f'' <= 0`` is, else None."""
+    curvature = d2f(span)
+    if not curvature.is_finite():
+        return None
+    if curvature >= 0:
+        return True
+    if curvature <= 0:
+        return False
+    return None
+
+
+def _touch_point(
+    df: Unary,
+    tangent: Callable[[float, float, float], float] | None,
+    alpha: arb,
+    a: arb,
+    b: arb,
+    lo: float,
+    hi: float,
+) -> float | None:
+    """A point of ``[lo, hi]`` near where ``f' = alpha``: the closed form, else the crossing."""
+    t = None
+    if tangent is not None:
+        with contextlib.suppress(ValueError, ArithmeticError):
+            t = tangent(float(alpha), lo, hi)
+    if t is None or not lo <= t <= hi:
+        t = _tangent_crossing(df, alpha, a, b, lo, hi)
+    return t
 
 
 def _tangent_crossing(df: Unary, alpha: arb, a: arb, b: arb, lo: float, hi: float) -> float | None:

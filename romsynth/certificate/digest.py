@@ -131,6 +131,57 @@ def _carries_digest(name: str) -> bool:
     return base == "README.md" or base.endswith(("_safety.h", "_safety.c", "_safety.py"))
 
 
+def _compare_files(listed: dict, on_disk: dict[str, str]) -> tuple[list[str], set[str]]:
+    """The files missing, changed or not listed: (messages, names)."""
+    problems: list[str] = []
+    differs: set[str] = set()
+    for name in sorted(listed):
+        recorded = listed[name]
+        actual = on_disk.get(name)
+        if actual is None:
+            problems.append(f"MISSING: {name} (recorded {_short(recorded)})")
+            differs.add(name)
+        elif actual != recorded:
+            problems.append(
+                f"DIFFERS: {name} (sha256 {_short(actual)} recorded {_short(recorded)})"
+            )
+            differs.add(name)
+    for name in sorted(set(on_disk) - set(listed)):
+        problems.append(f"UNLISTED: {name} (sha256 {_short(on_disk[name])}, not in code.files)")
+        differs.add(name)
+    return problems, differs
+
+
+def _check_digest_lines(
+    root: Path, on_disk: dict[str, str], digest: str
+) -> tuple[list[str], set[str]]:
+    """The files that carry no digest line, or another certificate's: (messages, names)."""
+    problems: list[str] = []
+    differs: set[str] = set()
+    carried: dict[str, set[str]] = {}
+    for name in sorted(on_disk):
+        try:
+            text = (root / name).read_text(encoding="ascii", errors="replace")
+        except OSError:
+            continue
+        found = set(DIGEST_PATTERN.findall(text))
+        if found:
+            carried[name] = found
+        elif _carries_digest(name):
+            problems.append(f"DIGEST: {name} carries no '{DIGEST_LINE.format('<hex>')}' line")
+            differs.add(name)
+    wrong = sorted(name for name, found in carried.items() if found != {digest})
+    if wrong:
+        others = sorted(set().union(*(carried[n] for n in wrong)) - {digest})
+        problems.append(
+            f"DIGEST: {', '.join(wrong)} carry certificate digest "
+            f"{', '.join(_short(d) for d in others)}, the certificate's is {_short(digest)} "
+            "(the certificate or the code was changed after certify)"
+        )
+        differs.update(wrong)
+    return problems, differs
+
+
 def check_code_folder(certificate_path: str | Path) -> CodeCheck:
     """Compare ``certificate_path.parent / "code"`` with the certificate's code record and
     digest (see :class:`CodeCheck`). Never raises for a bad folder: an unreadable
@@ -155,53 +206,20 @@ def check_code_folder(certificate_path: str | Path) -> CodeCheck:
             "cannot be checked against it",
             tuple(sorted(code_files(root))),
         )
-    problems: list[str] = []
-    differs: set[str] = set()
     try:
         on_disk = code_files(root)
     except OSError as exc:
         return CodeCheck(True, False, f"code/ cannot be read: {exc}")
-    for name in sorted(listed):
-        recorded = listed[name]
-        actual = on_disk.get(name)
-        if actual is None:
-            problems.append(f"MISSING: {name} (recorded {_short(recorded)})")
-            differs.add(name)
-        elif actual != recorded:
-            problems.append(
-                f"DIFFERS: {name} (sha256 {_short(actual)} recorded {_short(recorded)})"
-            )
-            differs.add(name)
-    for name in sorted(set(on_disk) - set(listed)):
-        problems.append(f"UNLISTED: {name} (sha256 {_short(on_disk[name])}, not in code.files)")
-        differs.add(name)
+    problems, differs = _compare_files(listed, on_disk)
     recorded_digest = record.get("certificate_digest")
     if recorded_digest != digest:
         problems.append(
             f"DIGEST: the certificate's digest is {_short(digest)}, its code record says "
             f"{_short(recorded_digest)} (the certificate was changed after its code was emitted)"
         )
-    carried: dict[str, set[str]] = {}
-    for name in sorted(on_disk):
-        try:
-            text = (root / name).read_text(encoding="ascii", errors="replace")
-        except OSError:
-            continue
-        found = set(DIGEST_PATTERN.findall(text))
-        if found:
-            carried[name] = found
-        elif _carries_digest(name):
-            problems.append(f"DIGEST: {name} carries no '{DIGEST_LINE.format('<hex>')}' line")
-            differs.add(name)
-    wrong = sorted(name for name, found in carried.items() if found != {digest})
-    if wrong:
-        others = sorted(set().union(*(carried[n] for n in wrong)) - {digest})
-        problems.append(
-            f"DIGEST: {', '.join(wrong)} carry certificate digest "
-            f"{', '.join(_short(d) for d in others)}, the certificate's is {_short(digest)} "
-            "(the certificate or the code was changed after certify)"
-        )
-        differs.update(wrong)
+    more, wrong = _check_digest_lines(root, on_disk, digest)
+    problems += more
+    differs |= wrong
     if problems:
         return CodeCheck(True, False, "; ".join(problems), tuple(sorted(differs)))
     return CodeCheck(

@@ -49,6 +49,7 @@ from pydantic import (
     model_validator,
 )
 
+from romsynth.certificate.constants import NAMES
 from romsynth.certificate.records import SCHEMA_VERSION, Certificate, Condition, Quantity
 from romsynth.core.errors import ProblemError
 
@@ -75,7 +76,9 @@ _SHA256 = r"^[0-9a-f]{64}$"
 
 LABEL = Literal["symbolic", "sdp+check", "interval", "empirical", "sampled"]
 STATUS = Literal["certified", "empirical", "not_certified", "refuted"]
-ROUTE = Literal["lmi", "local", "sos", "given", "empirical"]
+ROUTE = Literal["lmi", "local", "sos", "empirical"]  # as romsynth.routes.catalog.ROUTES
+#: A constant's name: one of the registry (romsynth.certificate.constants).
+CONSTANT_NAME = Literal[NAMES]  # type: ignore[valid-type]
 
 
 # ------------------------------------------------------------------------------- types
@@ -210,7 +213,7 @@ class ConditionModel(_Model):
 class QuantityModel(_Model):
     """One constant (``romsynth.certificate.records.Quantity``)."""
 
-    name: str
+    name: CONSTANT_NAME
     value: float | None
     label: LABEL
     how: str

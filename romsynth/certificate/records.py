@@ -22,6 +22,8 @@ from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
+from romsynth.certificate.constants import constant_named
+
 __all__ = [
     "SCHEMA_VERSION",
     "LABELS",
@@ -107,13 +109,16 @@ class Quantity:
     tightness.
     """
 
-    name: str
+    name: str  # a name of the registry (romsynth.certificate.constants)
     value: float | None
     label: str
     how: str
     exact: str | None = None
     lower: float | None = None
     ratio: float | None = None
+
+    def __post_init__(self) -> None:
+        constant_named(self.name)  # KeyError: a name no module owns
 
 
 def rational_text(value: Fraction) -> str:
@@ -186,6 +191,8 @@ class Certificate:
     schema_version: str = SCHEMA_VERSION
 
     def constant(self, name: str) -> Quantity | None:
+        """The constant ``name`` (a registry name: KeyError otherwise), None when absent."""
+        constant_named(name)
         return next((q for q in self.constants if q.name == name), None)
 
     def condition(self, key: str) -> Condition | None:

@@ -150,7 +150,7 @@ def failure_sentence(exc: BaseException, memory_mb: int | None = None) -> str | 
     limit = f"--memory {memory_mb} MB" if memory_mb else "no --memory limit"
     stage = _stage
     detail = _one_line(exc)
-    if isinstance(exc, MemoryError) or _is_allocation_failure(exc):
+    if isinstance(exc, MemoryError) or _is_allocation_failure(exc, bool(memory_mb)):
         return f"romsynth: error: the run ran out of memory in stage: {stage} ({limit})"
     if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
         what = "the disk is full" if exc.errno == errno.ENOSPC else "the disk quota is exceeded"
@@ -164,8 +164,12 @@ def failure_sentence(exc: BaseException, memory_mb: int | None = None) -> str | 
     return None
 
 
-def _is_allocation_failure(exc: BaseException) -> bool:
+def _is_allocation_failure(exc: BaseException, limited: bool = False) -> bool:
     if isinstance(exc, OSError) and exc.errno == errno.ENOMEM:
+        return True
+    if limited and isinstance(exc, SystemError) and "without setting an exception" in str(exc):
+        # under an address-space limit CPython's compiler can fail an allocation without
+        # raising MemoryError (seen while importing a module at --memory 50)
         return True
     if isinstance(exc, ImportError | OSError):  # a shared library that cannot be mapped
         text = str(exc).lower()

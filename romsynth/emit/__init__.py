@@ -11,6 +11,7 @@ README; :func:`verify_emitted` compiles the C with ``-std=c99 -O2 -Wall -Wextra 
 from romsynth.emit.check import CFLAGS, TOLERANCE, CodeCheck, verify_emitted
 from romsynth.emit.emitter import EmittedCode, emit
 from romsynth.emit.functions import EmitError, EmitInputError, FunctionSpec
+from romsynth.emit.stage import code_stage
 
 __all__ = [
     "CFLAGS",
@@ -20,6 +21,7 @@ __all__ = [
     "EmitError",
     "EmitInputError",
     "FunctionSpec",
+    "code_stage",
     "emit",
     "verify_emitted",
 ]

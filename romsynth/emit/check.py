@@ -379,31 +379,28 @@ def verify_emitted(
     pset: PointSet = sample_points(problem, rom_filter, samples, seed)
     ref = Reference(problem, rom_filter, emitted.control, emitted.certificate)
     about = _reference_checks(ref, rom_filter, pset, failures)
-    module = _load_python(emitted)
-    with tempfile.TemporaryDirectory(prefix="romsynth_emit_") as tmp:
-        binary = Path(tmp) / "harness"
-        cmd, compiled, command_text = _compile(emitted, binary, failures)
-        run_binary = binary if compiled else None
-        ref_y, ref_x = ref.tables(pset.y, pset.x, workers)
-        pset, ref_y, ref_x = _exclude_undefined(pset, ref_y, ref_x)
-        tables = {"y": ref_y, "x": ref_x}
-        tally = _Tally()
-        for spec in emitted.functions:
-            pts = pset.y if spec.argument == "y" else pset.x
-            want = tables[spec.argument].get(spec.key)
-            if want is None:
-                want = np.full((len(pts), spec.n_out), np.nan)
-            _check_function(spec, pts, pset.random_mask, want, module, run_binary, tally)
-        excluded_kappa = _excluded_kappa(run_binary, module, emitted, pset.excluded)
+    compiler, pset, tally, excluded_kappa = _compile_and_compare(
+        emitted, ref, pset, workers, failures
+    )
     failures += tally.failures
+    return _code_check(emitted, compiler, pset, tally, excluded_kappa, failures, about, start)
+
+
+def _code_check(
+    emitted: EmittedCode,
+    compiler: tuple,
+    pset: PointSet,
+    tally: _Tally,
+    excluded_kappa: tuple,
+    failures: list[str],
+    about: dict,
+    start: float,
+) -> CodeCheck:
+    """The verdict and the record of :func:`verify_emitted` (``start``: its start time)."""
+    cmd, compiled, command_text = compiler
     if "nan" in excluded_kappa:
         failures.append("kappa is NaN at a point where the filter is undefined (expected +inf)")
-    if cmd is None and not failures:
-        status, reason = "unverified", "no C compiler (gcc) found: the C code was not checked"
-    elif failures:
-        status, reason = "mismatch", "; ".join(failures)
-    else:
-        status, reason = "verified", ""
+    status, reason = _verdict(cmd is not None, failures)
     kinds, counts = np.unique(pset.kind, return_counts=True)
     return CodeCheck(
         status=status,
@@ -427,6 +424,50 @@ def verify_emitted(
         reason=reason,
         saddle_points=pset.saddles,
     )
+
+
+def _compile_and_compare(
+    emitted: EmittedCode, ref: Reference, pset: PointSet, workers: int, failures: list[str]
+) -> tuple[tuple, PointSet, _Tally, tuple]:
+    """Compile the C harness (failures appended), then compare every function with the
+    reference at the points where the filter is defined.
+
+    Returns ``((command, compiled, command text), points kept, tally, kappa at the
+    excluded points)``.
+    """
+    module = _load_python(emitted)
+    with tempfile.TemporaryDirectory(prefix="romsynth_emit_") as tmp:
+        binary = Path(tmp) / "harness"
+        compiler = _compile(emitted, binary, failures)
+        run_binary = binary if compiler[1] else None
+        ref_y, ref_x = ref.tables(pset.y, pset.x, workers)
+        pset, ref_y, ref_x = _exclude_undefined(pset, ref_y, ref_x)
+        tally = _check_functions(emitted, pset, {"y": ref_y, "x": ref_x}, module, run_binary)
+        excluded_kappa = _excluded_kappa(run_binary, module, emitted, pset.excluded)
+    return compiler, pset, tally, excluded_kappa
+
+
+def _check_functions(
+    emitted: EmittedCode, pset: PointSet, tables: dict, module, run_binary: Path | None
+) -> _Tally:
+    """Every emitted function against the reference tables, in Python, NumPy and C."""
+    tally = _Tally()
+    for spec in emitted.functions:
+        pts = pset.y if spec.argument == "y" else pset.x
+        want = tables[spec.argument].get(spec.key)
+        if want is None:
+            want = np.full((len(pts), spec.n_out), np.nan)
+        _check_function(spec, pts, pset.random_mask, want, module, run_binary, tally)
+    return tally
+
+
+def _verdict(compiler_found: bool, failures: list[str]) -> tuple[str, str]:
+    """(status, reason): mismatch on any failure, unverified without a C compiler."""
+    if failures:
+        return "mismatch", "; ".join(failures)
+    if not compiler_found:
+        return "unverified", "no C compiler (gcc) found: the C code was not checked"
+    return "verified", ""
 
 
 def _provenance(emitted: EmittedCode, problem: Problem) -> list[str]:

@@ -95,6 +95,30 @@ def _notes(control, cert: CertificateData | None, problem: Problem) -> list[str]
     return notes
 
 
+def _write_files(
+    lay: Layout, functions: list, out: Path, notes: list[str]
+) -> tuple[dict[str, Path], dict[str, str]]:
+    """Write the four code files, then the README that lists their hashes.
+
+    Returns ``(files, hashes)``: role -> path, and file name -> sha256.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    texts = {
+        "header": (f"{lay.name}_safety.h", c_header(lay, functions)),
+        "source": (f"{lay.name}_safety.c", c_source(lay, functions)),
+        "harness": (f"{lay.name}_harness.c", c_harness(lay, functions)),
+        "python": (f"{lay.name}_safety.py", python_module(lay, functions)),
+    }
+    files, hashes = {}, {}
+    for role, (fname, text) in texts.items():
+        files[role] = out / fname
+        hashes[fname] = _write(out / fname, text)
+    text = readme(lay, functions, dict(hashes), notes)
+    files["readme"] = out / "README.md"
+    hashes["README.md"] = _write(out / "README.md", text)
+    return files, hashes
+
+
 def emit(
     problem: Problem,
     rom_filter: RomFilter,
@@ -138,21 +162,8 @@ def emit(
     functions = build_functions(problem, rom_filter, control, cert)
     lay = Layout.of(problem, cert)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    texts = {
-        "header": (f"{lay.name}_safety.h", c_header(lay, functions)),
-        "source": (f"{lay.name}_safety.c", c_source(lay, functions)),
-        "harness": (f"{lay.name}_harness.c", c_harness(lay, functions)),
-        "python": (f"{lay.name}_safety.py", python_module(lay, functions)),
-    }
-    files, hashes = {}, {}
-    for role, (fname, text) in texts.items():
-        files[role] = out / fname
-        hashes[fname] = _write(out / fname, text)
     notes = _notes(control, cert, problem)
-    text = readme(lay, functions, dict(hashes), notes)
-    files["readme"] = out / "README.md"
-    hashes["README.md"] = _write(out / "README.md", text)
+    files, hashes = _write_files(lay, functions, out, notes)
     return EmittedCode(
         name=lay.name,
         out_dir=out,

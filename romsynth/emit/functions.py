@@ -212,9 +212,9 @@ def interface_control(problem: Problem, cert: Certificate | None) -> sp.Immutabl
             return sp.ImmutableMatrix([parse_expression(str(t), _names(problem)) for t in texts])
         except ExpressionError as exc:
             raise EmitInputError(f"certificate: the interface does not parse: {exc}") from None
-    from romsynth.pipeline.sweep import cert_problem
+    from romsynth.interface.synthesis import synthesize_interface
 
-    return cert_problem(problem).interface.control
+    return synthesize_interface(problem).control  # a problem as declared: synthesized once here
 
 
 def _sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX]) -> ca.Function:

@@ -343,6 +343,7 @@ class Builder:
         zero = self.const(0.0)
         return [v if (v := d.get(i)) is not None else zero for i in outputs]
 
+    # long: a table, one derivative rule per operation, read top to bottom
     def _rule(self, i: int, node: Node, da: list[int | None]) -> int | None:
         op, args, S, T = node.op, node.args, self._sum, self._times
         a = args[0]

@@ -368,9 +368,29 @@ def python_module(lay: Layout, functions: Functions) -> str:
 
 
 # ------------------------------------------------------------------------------ README
+def _readme_certificate(c: CertificateData | None) -> list[str]:
+    """The README's lines on the certificate: its status, digest and beta, mu, c."""
+    if c is None:
+        return ["No certificate was given: V and B are not emitted.", ""]
+    lines = [
+        f"Certificate: status `{identifier(c.status)}`, problem SHA-256",
+        f"`{_hex(c.problem_sha256)}`.",
+        "",
+        "Its digest (the SHA-256 of the canonical JSON of `certificate.json` without its",
+        "`code` member; `romsynth verify` recomputes it and compares it with this folder):",
+        "",
+        f"`{digest_line(_hex(c.digest))}`",
+        "",
+    ]
+    for key in ("beta", "mu", "c"):
+        if key in c.constants:
+            lines.append(f"- {key} = {float(c.constants[key])!r}")
+    lines.append("")
+    return lines
+
+
 def readme(lay: Layout, functions: Functions, hashes: dict[str, str], notes: Sequence[str]) -> str:
     """README.md: signatures, layouts, units, the certificate and the file hashes."""
-    c = lay.certificate
     lines = [
         f"# Emitted safety code: `{lay.name}`",
         "",
@@ -378,23 +398,7 @@ def readme(lay: Layout, functions: Functions, hashes: dict[str, str], notes: Seq
         f"`{lay.problem_sha256}`.",
         "",
     ]
-    if c is None:
-        lines += ["No certificate was given: V and B are not emitted.", ""]
-    else:
-        lines += [
-            f"Certificate: status `{identifier(c.status)}`, problem SHA-256",
-            f"`{_hex(c.problem_sha256)}`.",
-            "",
-            "Its digest (the SHA-256 of the canonical JSON of `certificate.json` without its",
-            "`code` member; `romsynth verify` recomputes it and compares it with this folder):",
-            "",
-            f"`{digest_line(_hex(c.digest))}`",
-            "",
-        ]
-        for key in ("beta", "mu", "c"):
-            if key in c.constants:
-                lines.append(f"- {key} = {float(c.constants[key])!r}")
-        lines.append("")
+    lines += _readme_certificate(lay.certificate)
     lines += [
         "## Layout and units",
         "",

@@ -155,6 +155,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from romsynth.model.symbolic import combine_barriers, log_sum_exp_min
+
 __all__ = [
     "KINDS",
     "SMOOTH_KINDS",
@@ -270,9 +272,7 @@ class _SympyBackend:
     def softmin(self, parts: Sequence[Any], k: Any) -> tuple[Any, list[Any]]:
         if self.composition == "placeholder":
             return _placeholders(len(parts), self.y)
-        terms = [sp.exp(-k * hi) for hi in parts]
-        total = sp.Add(*terms)
-        h = -sp.log(total) / k
+        h, terms, total = log_sum_exp_min(parts, k)
         if self.composition == "plain":
             return h, [t / total for t in terms]
         weights = []
@@ -453,92 +453,95 @@ _UNARY = {
 }
 
 
+_FOLDS: tuple[tuple[type, Callable[[Any, Any], Any]], ...] = (
+    (sp.Add, lambda p, q: p + q),
+    (sp.Mul, lambda p, q: p * q),
+    (sp.Max, ca.fmax),
+    (sp.Min, ca.fmin),
+    (sp.And, ca.logic_and),
+    (sp.Or, ca.logic_or),
+)
+"""Operations of several arguments, folded left to right (the order of sympy's args)."""
+
+_RELATIONS: dict[type, Callable[[Any, Any], Any]] = {
+    sp.StrictLessThan: lambda p, q: p < q,
+    sp.LessThan: lambda p, q: p <= q,
+    sp.StrictGreaterThan: lambda p, q: p > q,
+    sp.GreaterThan: lambda p, q: p >= q,
+    sp.Eq: lambda p, q: p == q,
+    sp.Ne: lambda p, q: p != q,
+}
+
+
 def _to_casadi(expr: Any, symmap: dict[sp.Symbol, Any], memo: dict[Any, Any]) -> Any:
     """Translate a sympy expression tree into casadi SX (memoised on subtrees)."""
     if expr in memo:
         return memo[expr]
-    out: Any
+    out = _leaf_to_casadi(expr, symmap)
+    if out is None:
+        out = _node_to_casadi(expr, lambda e: _to_casadi(e, symmap, memo))
+    memo[expr] = out
+    return out
+
+
+def _leaf_to_casadi(expr: Any, symmap: dict[sp.Symbol, Any]) -> Any:
+    """A symbol, a truth value or a real number as SX; None for any other expression."""
     if isinstance(expr, sp.Symbol):
         if expr not in symmap:
             raise FilterError(f"undeclared symbol {expr} in a filter expression")
-        out = symmap[expr]
-    elif expr is sp.true:
-        out = ca.SX(1)
-    elif expr is sp.false:
-        out = ca.SX(0)
-    elif expr.is_number and not expr.has(sp.I):
+        return symmap[expr]
+    if expr is sp.true:
+        return ca.SX(1)
+    if expr is sp.false:
+        return ca.SX(0)
+    if expr.is_number and not expr.has(sp.I):
         v = complex(expr.evalf(30))
         if v.imag != 0:
             raise FilterError(f"complex constant {expr}")
-        out = ca.SX(v.real)
-    elif isinstance(expr, sp.Add):
-        args = [_to_casadi(t, symmap, memo) for t in expr.args]
-        out = args[0]
-        for t in args[1:]:
-            out = out + t
-    elif isinstance(expr, sp.Mul):
-        args = [_to_casadi(t, symmap, memo) for t in expr.args]
-        out = args[0]
-        for t in args[1:]:
-            out = out * t
-    elif isinstance(expr, sp.Pow):
-        base, ex = expr.args
-        cb = _to_casadi(base, symmap, memo)
-        if ex.is_Integer:
-            k = int(ex)
-            out = cb**k if k >= 0 else 1 / (cb ** (-k))
-        elif ex == sp.S.Half:
-            out = ca.sqrt(cb)
-        elif ex == -sp.S.Half:
-            out = 1 / ca.sqrt(cb)
-        else:
-            out = cb ** _to_casadi(ex, symmap, memo)
-    elif isinstance(expr, sp.erfc):
-        out = 1 - ca.erf(_to_casadi(expr.args[0], symmap, memo))
-    elif isinstance(expr, sp.atan2):
-        num, den = (_to_casadi(t, symmap, memo) for t in expr.args)
-        out = ca.atan2(num, den)
-    elif isinstance(expr, (sp.Max, sp.Min)):
-        op = ca.fmax if isinstance(expr, sp.Max) else ca.fmin
-        args = [_to_casadi(t, symmap, memo) for t in expr.args]
-        out = args[0]
-        for t in args[1:]:
-            out = op(out, t)
-    elif isinstance(expr, sp.Piecewise):
+        return ca.SX(v.real)
+    return None
+
+
+def _node_to_casadi(expr: Any, conv: Callable[[Any], Any]) -> Any:
+    """An operation node as SX, its arguments translated by ``conv``."""
+    for kind, op in _FOLDS:
+        if isinstance(expr, kind):
+            return functools.reduce(op, [conv(t) for t in expr.args])
+    if isinstance(expr, sp.Pow):
+        return _pow_to_casadi(expr, conv)
+    if isinstance(expr, sp.erfc):
+        return 1 - ca.erf(conv(expr.args[0]))
+    if isinstance(expr, sp.atan2):
+        num, den = (conv(t) for t in expr.args)
+        return ca.atan2(num, den)
+    if isinstance(expr, sp.Piecewise):
         out = ca.SX(float("nan"))
         for e, cnd in reversed(expr.args):
-            ce = _to_casadi(e, symmap, memo)
-            out = ce if cnd is sp.true else ca.if_else(_to_casadi(cnd, symmap, memo), ce, out)
-    elif isinstance(expr, sp.core.relational.Relational):
-        lhs = _to_casadi(expr.lhs, symmap, memo)
-        rhs = _to_casadi(expr.rhs, symmap, memo)
-        ops = {
-            sp.StrictLessThan: lambda p, q: p < q,
-            sp.LessThan: lambda p, q: p <= q,
-            sp.StrictGreaterThan: lambda p, q: p > q,
-            sp.GreaterThan: lambda p, q: p >= q,
-            sp.Eq: lambda p, q: p == q,
-            sp.Ne: lambda p, q: p != q,
-        }
-        out = ops[type(expr)](lhs, rhs)
-    elif isinstance(expr, sp.And):
-        args = [_to_casadi(t, symmap, memo) for t in expr.args]
-        out = args[0]
-        for t in args[1:]:
-            out = ca.logic_and(out, t)
-    elif isinstance(expr, sp.Or):
-        args = [_to_casadi(t, symmap, memo) for t in expr.args]
-        out = args[0]
-        for t in args[1:]:
-            out = ca.logic_or(out, t)
-    elif isinstance(expr, sp.Not):
-        out = ca.logic_not(_to_casadi(expr.args[0], symmap, memo))
-    elif type(expr) in _UNARY and len(expr.args) == 1:
-        out = _UNARY[type(expr)](_to_casadi(expr.args[0], symmap, memo))
-    else:
-        raise FilterError(f"cannot translate {type(expr).__name__} ({expr}) to casadi")
-    memo[expr] = out
-    return out
+            ce = conv(e)
+            out = ce if cnd is sp.true else ca.if_else(conv(cnd), ce, out)
+        return out
+    if isinstance(expr, sp.core.relational.Relational):
+        lhs, rhs = conv(expr.lhs), conv(expr.rhs)
+        return _RELATIONS[type(expr)](lhs, rhs)
+    if isinstance(expr, sp.Not):
+        return ca.logic_not(conv(expr.args[0]))
+    if type(expr) in _UNARY and len(expr.args) == 1:
+        return _UNARY[type(expr)](conv(expr.args[0]))
+    raise FilterError(f"cannot translate {type(expr).__name__} ({expr}) to casadi")
+
+
+def _pow_to_casadi(expr: sp.Pow, conv: Callable[[Any], Any]) -> Any:
+    """``base**ex``: integer powers, square roots and their reciprocals exactly as such."""
+    base, ex = expr.args
+    cb = conv(base)
+    if ex.is_Integer:
+        k = int(ex)
+        return cb**k if k >= 0 else 1 / (cb ** (-k))
+    if ex == sp.S.Half:
+        return ca.sqrt(cb)
+    if ex == -sp.S.Half:
+        return 1 / ca.sqrt(cb)
+    return cb ** conv(ex)
 
 
 def _matrix_to_casadi(mat: sp.MatrixBase, symmap: dict, memo: dict) -> Any:
@@ -706,8 +709,8 @@ def combine_constraints(hs: Sequence[sp.Expr] | sp.Expr, sharpness: Any = None) 
     if sharpness is None:
         raise FilterError("sharpness k is required to combine several constraints")
     k = _as_number(sharpness, "sharpness")
-    h, _ = _SYMPY.softmin(parts, k)
-    return Combination(parts, k, h, sp.log(len(parts)) / k)
+    h, undercut = combine_barriers(parts, k)
+    return Combination(parts, k, h, undercut)
 
 
 # --------------------------------------------------------------------------------------
@@ -1140,8 +1143,18 @@ def build_filter(
     where active.  Where ``a = 0`` and ``b >= 0`` no filter exists.
     """
     y = _check_symbols(y)
-    n = len(y)
     kind = _normalize_kind(kind)
+    f, g, kd = _checked_model(len(y), f, g, kappa_d)
+    comb = h if isinstance(h, Combination) else combine_constraints([_check_expr(h, "h")])
+    _check_free([f, g, kd, *comb.parts], y, "the filter input")
+    params = _filter_params(kind, comb.sharpness, alpha, epsilon, sigma, tau)
+    return _make_filter(y, f, g, kd, comb, params)
+
+
+def _checked_model(
+    n: int, f: sp.MatrixBase, g: sp.MatrixBase, kappa_d: sp.MatrixBase
+) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    """f (n x 1), g (n x m) and kappa_d (m x 1) as matrices, their shapes checked."""
     f = _as_matrix(f, "f")
     g = _as_matrix(g, "g")
     kd = _as_matrix(kappa_d, "kappa_d")
@@ -1152,8 +1165,13 @@ def build_filter(
     m = g.shape[1]
     if kd.shape != (m, 1):
         raise FilterError(f"kappa_d must be {m} x 1, got {kd.shape}")
-    comb = h if isinstance(h, Combination) else combine_constraints([_check_expr(h, "h")])
-    _check_free([f, g, kd, *comb.parts], y, "the filter input")
+    return f, g, kd
+
+
+def _filter_params(
+    kind: str, sharpness: Any, alpha: Any, epsilon: Any, sigma: Any, tau: Any
+) -> FilterParams:
+    """The gains as exact numbers; tau is required by the smooth kinds, refused by qp."""
     alpha_v = _as_number(alpha, "alpha")
     eps_v = _as_number(epsilon, "epsilon")
     sigma_v = None if sigma is None else _as_number(sigma, "sigma")
@@ -1165,43 +1183,26 @@ def build_filter(
         if tau is None:
             raise FilterError(f"kind {kind!r} needs a smoothing parameter tau > 0")
         tau_v = _as_number(tau, "tau")
-    params = FilterParams(kind, alpha_v, eps_v, sigma_v, tau_v, comb.sharpness)
-    common = dict(
-        kind=kind, sharpness=comb.sharpness, alpha=alpha_v, epsilon=eps_v, sigma=sigma_v, tau=tau_v
-    )
+    return FilterParams(kind, alpha_v, eps_v, sigma_v, tau_v, sharpness)
 
+
+def _make_filter(
+    y: tuple, f: sp.Matrix, g: sp.Matrix, kd: sp.Matrix, comb: Combination, params: FilterParams
+) -> RomFilter:
+    """The symbolic construction, its equivalent forms and the casadi functions."""
+    common = _params_common(params)
     sym = _assemble(
         _SYMPY, y, sp.Matrix(f), sp.Matrix(g), list(comb.parts), sp.Matrix(kd), **common
     )
     forms = _equivalent_forms(sym, y, f, g, comb, kd, common)
-
-    ysx = ca.SX.sym("y", n)
-    symmap = {yi: ysx[i] for i, yi in enumerate(y)}
-    memo: dict = {}
-    num = _assemble(
-        _CASADI,
-        ysx,
-        _matrix_to_casadi(f, symmap, memo),
-        _matrix_to_casadi(g, symmap, memo),
-        [_to_casadi(p, symmap, memo) for p in comb.parts],
-        _matrix_to_casadi(kd, symmap, memo),
-        **common,
-    )
-    fun = ca.Function("kappa", [ysx], [num.kappa], ["y"], ["kappa"])
-    aux = ca.Function(
-        "filter_aux",
-        [ysx],
-        [num.h, num.a.T, num.b, num.N, num.s, num.margin, num.log_margin],
-        ["y"],
-        ["h", "a", "b", "N", "s", "margin", "log_margin"],
-    )
+    fun, aux = _casadi_functions(y, f, g, comb, kd, common)
     a_sym = sp.ImmutableMatrix(sym.a)
     kappa_sym = sp.ImmutableMatrix(sym.kappa)
     margin_expr = (a_sym * kappa_sym)[0, 0] - sym.b
     return RomFilter(
-        kind=kind,
-        tau=tau_v,
-        smooth=kind in SMOOTH_KINDS,
+        kind=params.kind,
+        tau=params.tau,
+        smooth=params.kind in SMOOTH_KINDS,
         y=y,
         f=f,
         g=g,
@@ -1223,6 +1224,33 @@ def build_filter(
     )
 
 
+def _casadi_functions(
+    y: tuple, f: sp.Matrix, g: sp.Matrix, comb: Combination, kd: sp.Matrix, common: dict
+) -> tuple[ca.Function, ca.Function]:
+    """The same construction in casadi: kappa(y), and (h, a, b, N, s, margins)(y)."""
+    ysx = ca.SX.sym("y", len(y))
+    symmap = {yi: ysx[i] for i, yi in enumerate(y)}
+    memo: dict = {}
+    num = _assemble(
+        _CASADI,
+        ysx,
+        _matrix_to_casadi(f, symmap, memo),
+        _matrix_to_casadi(g, symmap, memo),
+        [_to_casadi(p, symmap, memo) for p in comb.parts],
+        _matrix_to_casadi(kd, symmap, memo),
+        **common,
+    )
+    fun = ca.Function("kappa", [ysx], [num.kappa], ["y"], ["kappa"])
+    aux = ca.Function(
+        "filter_aux",
+        [ysx],
+        [num.h, num.a.T, num.b, num.N, num.s, num.margin, num.log_margin],
+        ["y"],
+        ["h", "a", "b", "N", "s", "margin", "log_margin"],
+    )
+    return fun, aux
+
+
 def _form_keys(n_parts: int, kind: str) -> list[tuple[str, bool]]:
     """(composition, alternative multiplier) of each form, in the order of ``kappa_forms``."""
     compositions = ["plain", "self"] if n_parts >= 2 else ["plain"]
@@ -1231,7 +1259,11 @@ def _form_keys(n_parts: int, kind: str) -> list[tuple[str, bool]]:
 
 
 def _common(filt: RomFilter) -> dict[str, Any]:
-    p = filt.params
+    return _params_common(filt.params)
+
+
+def _params_common(p: FilterParams) -> dict[str, Any]:
+    """The keyword arguments of ``_assemble`` for these gains."""
     return dict(
         kind=p.kind,
         sharpness=p.sharpness,
@@ -1436,6 +1468,171 @@ def _spread_starts(pts: np.ndarray, key: np.ndarray, count: int, radius: float) 
     return chosen
 
 
+_Worst = tuple[float, float, np.ndarray]
+"""(log margin, margin, point) of the worst margin found so far."""
+
+
+@dataclass(frozen=True)
+class _IssfSearch:
+    """The numeric searches of :func:`issf_check` over one region of one filter.
+
+    Casadi functions of the filter's stable closed form (with exact AD gradients) and the
+    SLSQP bounds and constraint ``h >= -c`` of the region.
+    """
+
+    filt: RomFilter
+    lo: np.ndarray
+    hi: np.ndarray
+    cval: Any
+    f_lm: ca.Function
+    f_m: ca.Function
+    f_h: ca.Function
+    f_s: ca.Function
+    f_a: ca.Function
+
+    @classmethod
+    def of(cls, filt: RomFilter, region: Region) -> _IssfSearch:
+        n = filt.n
+        if len(region.bounds) != n:
+            raise FilterError(
+                f"region has {len(region.bounds)} bounds, the ROM has {n} coordinates"
+            )
+        lo = np.array([b[0] for b in region.bounds])
+        hi = np.array([b[1] for b in region.bounds])
+        ysx = ca.SX.sym("y", n)
+        h_, a_, b_, N_, s_, m_, lm_ = filt.aux_function(ysx)
+        lm_clip = ca.fmax(lm_, -1e4)
+
+        def with_gradient(name: str, e: Any) -> ca.Function:
+            return ca.Function(name, [ysx], [e, ca.jacobian(e, ysx)])
+
+        return cls(
+            filt,
+            lo,
+            hi,
+            region.c,
+            with_gradient("lm", lm_clip),
+            with_gradient("m", m_),
+            with_gradient("h", h_),
+            with_gradient("s", s_),
+            with_gradient("a", a_),
+        )
+
+    @property
+    def diam(self) -> float:
+        return float(np.linalg.norm(self.hi - self.lo))
+
+    def samples(self, samples: int, seed: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """A scrambled Sobol sample of the box, kept where ``h >= -c``, with its terms."""
+        from scipy.stats import qmc
+
+        lo, hi, cval = self.lo, self.hi, self.cval
+        sob = qmc.Sobol(d=self.filt.n, scramble=True, seed=seed)
+        base = sob.random_base2(int(math.ceil(math.log2(max(2, samples)))))
+        pts = lo + base * (hi - lo)
+        t = self.filt.terms(pts)
+        keep = np.ones(len(pts), dtype=bool) if cval is None else t["h"] >= -cval
+        if not keep.any():
+            raise FilterError("the region Y_c has no sampled point: check the box and c")
+        return pts[keep], {k: v[keep] for k, v in t.items()}
+
+    def in_region(self, x: np.ndarray, tol: float = 1e-9) -> bool:
+        if np.any(x < self.lo - tol) or np.any(x > self.hi + tol):
+            return False
+        return self.cval is None or float(self.f_h(x)[0]) >= -self.cval - tol
+
+    def minimize(self, objective: ca.Function, x0: np.ndarray, ftol: float) -> np.ndarray:
+        """SLSQP from ``x0`` over the region, the result clipped to the box."""
+        from scipy.optimize import minimize
+
+        cons = []
+        if self.cval is not None:
+            cons = [
+                {
+                    "type": "ineq",
+                    "fun": lambda x: float(self.f_h(x)[0]) + self.cval,
+                    "jac": lambda x: np.asarray(self.f_h(x)[1]).ravel(),
+                }
+            ]
+        res = minimize(
+            lambda x: float(objective(x)[0]),
+            x0,
+            jac=lambda x: np.asarray(objective(x)[1]).ravel(),
+            method="SLSQP",
+            bounds=list(zip(self.lo, self.hi, strict=True)),
+            constraints=cons,
+            options={"maxiter": 200, "ftol": ftol},
+        )
+        return np.clip(res.x, self.lo, self.hi)
+
+    def worst_margin(self, pts: np.ndarray, t: dict, starts: int) -> _Worst:
+        """The least margin: the sampled one, then SLSQP on log m from the worst samples."""
+        margins = t["margin"]
+        logms = t["log_margin"]
+        i0 = int(np.argmin(logms))
+        worst = (float(logms[i0]), float(margins[i0]), pts[i0].copy())
+        use_log = bool(np.all(logms > -np.inf))
+        objective = self.f_lm if use_log else self.f_m
+        key = logms if use_log else margins
+        for x0 in _spread_starts(pts, key, starts, 0.02 * self.diam):
+            try:
+                x = self.minimize(objective, x0, 1e-14)
+            except (ValueError, ArithmeticError):
+                continue
+            if not np.all(np.isfinite(x)) or not self.in_region(x):
+                continue
+            worst = _lower(worst, self.filt.terms(x), x)
+        return worst
+
+    def zero_of_a(self, x0: np.ndarray) -> np.ndarray:
+        """Minimise ||a||^2 from ``x0``, then solve a(y) = 0 by least squares in the box."""
+        from scipy.optimize import least_squares
+
+        x = self.minimize(self.f_s, x0, 1e-16)
+        ls = least_squares(
+            lambda z: np.asarray(self.f_a(z)[0]).ravel(),
+            x,
+            jac=lambda z: np.asarray(self.f_a(z)[1]),
+            bounds=(self.lo, self.hi),
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+        )
+        return ls.x
+
+    def zeros_of_a(
+        self, pts: np.ndarray, t: dict, starts: int, a_tol: float, worst: _Worst
+    ) -> tuple[list[DegeneratePoint], _Worst]:
+        """The distinct points of the region with a = 0, and the worst margin updated."""
+        diam = self.diam
+        scale = max(1.0, float(np.median(np.sqrt(t["s"]))))
+        found: list[DegeneratePoint] = []
+        for x0 in _spread_starts(pts, t["s"], starts, 0.05 * diam):
+            try:
+                x = self.zero_of_a(x0)
+            except (ValueError, ArithmeticError):
+                continue
+            if not np.all(np.isfinite(x)) or not self.in_region(x, tol=1e-7):
+                continue
+            tx = self.filt.terms(x)
+            na = float(np.sqrt(tx["s"]))
+            if na > a_tol * scale:
+                continue
+            if any(np.linalg.norm(x - np.array(p.point)) < 1e-6 * max(1.0, diam) for p in found):
+                continue
+            point = tuple(float(v) for v in x)
+            found.append(DegeneratePoint(point, float(tx["b"]), na, float(tx["h"])))
+            worst = _lower(worst, tx, x)  # the margin at a = 0 is -b: it counts too
+        return found, worst
+
+
+def _lower(worst: _Worst, tx: dict, x: np.ndarray) -> _Worst:
+    """The worst margin so far, replaced by the one at ``x`` when that is lower."""
+    if tx["log_margin"] < worst[0]:
+        return float(tx["log_margin"]), float(tx["margin"]), x.copy()
+    return worst
+
+
 def issf_check(
     filt: RomFilter,
     region: Region,
@@ -1477,126 +1674,11 @@ def issf_check(
     -------
     IssfCheck
     """
-    from scipy.optimize import least_squares, minimize
-    from scipy.stats import qmc
-
-    n = filt.n
-    if len(region.bounds) != n:
-        raise FilterError(f"region has {len(region.bounds)} bounds, the ROM has {n} coordinates")
-    lo = np.array([b[0] for b in region.bounds])
-    hi = np.array([b[1] for b in region.bounds])
-    diam = float(np.linalg.norm(hi - lo))
-    cval = region.c
-
-    sob = qmc.Sobol(d=n, scramble=True, seed=seed)
-    base = sob.random_base2(int(math.ceil(math.log2(max(2, samples)))))
-    pts = lo + base * (hi - lo)
-    t = filt.terms(pts)
-    keep = np.ones(len(pts), dtype=bool) if cval is None else t["h"] >= -cval
-    if not keep.any():
-        raise FilterError("the region Y_c has no sampled point: check the box and c")
-    pts = pts[keep]
-    t = {k: v[keep] for k, v in t.items()}
-
-    # symbolic-free numeric helpers (casadi, with exact AD gradients)
-    ysx = ca.SX.sym("y", n)
-    h_, a_, b_, N_, s_, m_, lm_ = filt.aux_function(ysx)
-    lm_clip = ca.fmax(lm_, -1e4)
-    f_lm = ca.Function("lm", [ysx], [lm_clip, ca.jacobian(lm_clip, ysx)])
-    f_m = ca.Function("m", [ysx], [m_, ca.jacobian(m_, ysx)])
-    f_h = ca.Function("h", [ysx], [h_, ca.jacobian(h_, ysx)])
-    f_s = ca.Function("s", [ysx], [s_, ca.jacobian(s_, ysx)])
-    f_a = ca.Function("a", [ysx], [a_, ca.jacobian(a_, ysx)])
-
-    def in_region(x: np.ndarray, tol: float = 1e-9) -> bool:
-        if np.any(x < lo - tol) or np.any(x > hi + tol):
-            return False
-        return cval is None or float(f_h(x)[0]) >= -cval - tol
-
-    cons = []
-    if cval is not None:
-        cons = [
-            {
-                "type": "ineq",
-                "fun": lambda x: float(f_h(x)[0]) + cval,
-                "jac": lambda x: np.asarray(f_h(x)[1]).ravel(),
-            }
-        ]
-    box = list(zip(lo, hi, strict=True))
-
-    # ---- worst margin ----
-    margins = t["margin"]
-    logms = t["log_margin"]
-    i0 = int(np.argmin(logms))
-    worst_lm = float(logms[i0])
-    worst_m = float(margins[i0])
-    worst_pt = pts[i0].copy()
-    use_log = bool(np.all(logms > -np.inf))
-    objective = f_lm if use_log else f_m
-    key = logms if use_log else margins
-    for x0 in _spread_starts(pts, key, starts, 0.02 * diam):
-        try:
-            res = minimize(
-                lambda x: float(objective(x)[0]),
-                x0,
-                jac=lambda x: np.asarray(objective(x)[1]).ravel(),
-                method="SLSQP",
-                bounds=box,
-                constraints=cons,
-                options={"maxiter": 200, "ftol": 1e-14},
-            )
-            x = np.clip(res.x, lo, hi)
-        except (ValueError, ArithmeticError):
-            continue
-        if not np.all(np.isfinite(x)) or not in_region(x):
-            continue
-        tx = filt.terms(x)
-        if tx["log_margin"] < worst_lm:
-            worst_lm, worst_m, worst_pt = float(tx["log_margin"]), float(tx["margin"]), x.copy()
-
-    # ---- points with a = 0 ----
-    norm_a = np.sqrt(t["s"])
-    scale = max(1.0, float(np.median(norm_a)))
-    found: list[DegeneratePoint] = []
-    for x0 in _spread_starts(pts, t["s"], starts, 0.05 * diam):
-        x = x0
-        try:
-            res = minimize(
-                lambda x: float(f_s(x)[0]),
-                x0,
-                jac=lambda x: np.asarray(f_s(x)[1]).ravel(),
-                method="SLSQP",
-                bounds=box,
-                constraints=cons,
-                options={"maxiter": 200, "ftol": 1e-16},
-            )
-            x = np.clip(res.x, lo, hi)
-            ls = least_squares(
-                lambda z: np.asarray(f_a(z)[0]).ravel(),
-                x,
-                jac=lambda z: np.asarray(f_a(z)[1]),
-                bounds=(lo, hi),
-                xtol=1e-15,
-                ftol=1e-15,
-                gtol=1e-15,
-            )
-            x = ls.x
-        except (ValueError, ArithmeticError):
-            continue
-        if not np.all(np.isfinite(x)) or not in_region(x, tol=1e-7):
-            continue
-        tx = filt.terms(x)
-        na = float(np.sqrt(tx["s"]))
-        if na > a_tol * scale:
-            continue
-        if any(np.linalg.norm(x - np.array(p.point)) < 1e-6 * max(1.0, diam) for p in found):
-            continue
-        point = tuple(float(v) for v in x)
-        found.append(DegeneratePoint(point, float(tx["b"]), na, float(tx["h"])))
-        # the margin at a = 0 is -b: include it in the worst margin
-        if tx["log_margin"] < worst_lm:
-            worst_lm, worst_m, worst_pt = float(tx["log_margin"]), float(tx["margin"]), x.copy()
-
+    search = _IssfSearch.of(filt, region)
+    pts, t = search.samples(samples, seed)
+    worst = search.worst_margin(pts, t, starts)
+    found, worst = search.zeros_of_a(pts, t, starts, a_tol, worst)
+    worst_lm, worst_m, worst_pt = worst
     infeasible = tuple(p for p in found if p.b >= 0)
     degenerate = tuple(p for p in found if p.b < 0)
     holds = bool(worst_lm > -np.inf and worst_m >= 0 and not infeasible)

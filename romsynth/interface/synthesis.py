@@ -35,7 +35,7 @@ from romsynth.model.error_dynamics import RouteRefusal, open_loop_error_dynamics
 from romsynth.model.symbolic import derive_model
 from romsynth.spec.problem import Problem
 
-__all__ = ["SynthesizedInterface", "synthesize_interface", "SynthesisRefusal"]
+__all__ = ["SynthesizedInterface", "SynthesisRefusal", "synthesize_interface", "with_interface"]
 
 Matrix = sp.ImmutableMatrix
 _DENOMINATOR = 10**6
@@ -83,6 +83,16 @@ def synthesize_interface(problem: Problem) -> SynthesizedInterface | None:
     return SynthesizedInterface(
         dataclasses.replace(problem, interface=interface), request.method, control, gains, notes
     )
+
+
+def with_interface(problem: Problem) -> Problem:
+    """The problem with its interface synthesized when it asks for that, else itself.
+
+    A certify run synthesizes once and passes the result on (``run.context.problem``);
+    this is for the commands that start from a problem file without a run.
+    """
+    synthesized = synthesize_interface(problem)
+    return problem if synthesized is None else synthesized.problem
 
 
 def _rational(value: float) -> sp.Rational:

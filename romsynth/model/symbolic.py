@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -25,6 +26,7 @@ __all__ = [
     "SymbolicModel",
     "derive_model",
     "combine_barriers",
+    "log_sum_exp_min",
     "lie_derivatives",
     "prove_zero",
 ]
@@ -165,15 +167,30 @@ def lie_derivatives(
     return LieDerivatives(name, h, gradient, _tidy(drift, _LIE_OPS_LIMIT), actuation)
 
 
-def combine_barriers(hs: list[sp.Expr], sharpness: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
-    """Smooth under-approximation of min_i h_i (TamasLCSS23).
+def log_sum_exp_min(
+    hs: Sequence[sp.Expr], sharpness: sp.Expr
+) -> tuple[sp.Expr, list[sp.Expr], sp.Expr]:
+    """The log-sum-exp soft-min of the barriers h_i, with its terms (TamasLCSS23).
 
-    ``h = -(1/k) log(sum_i exp(-k h_i))`` satisfies
-    ``min_i h_i - log(N)/k <= h <= min_i h_i``; returns ``(h, log(N)/k)``.
+    The one definition of the smooth min (the ROM filter of :mod:`romsynth.filters.rom`
+    uses it too). With ``k`` the sharpness, returns ``(h, terms, total)``:
+    ``terms = [exp(-k h_i)]``, ``total = sum_i terms_i`` and ``h = -(1/k) log(total)``
+    (the weights ``terms_i / total`` are the gradient of ``h`` in the h_i).
     """
     k = sharpness
-    h = -sp.log(sp.Add(*[sp.exp(-k * hi) for hi in hs])) / k
-    return h, sp.log(len(hs)) / k
+    terms = [sp.exp(-k * hi) for hi in hs]
+    total = sp.Add(*terms)
+    return -sp.log(total) / k, terms, total
+
+
+def combine_barriers(hs: Sequence[sp.Expr], sharpness: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    """Smooth under-approximation of min_i h_i (TamasLCSS23).
+
+    ``h = -(1/k) log(sum_i exp(-k h_i))`` (:func:`log_sum_exp_min`) satisfies
+    ``min_i h_i - log(N)/k <= h <= min_i h_i``; returns ``(h, log(N)/k)``.
+    """
+    h, _, _ = log_sum_exp_min(hs, sharpness)
+    return h, sp.log(len(hs)) / sharpness
 
 
 def _substitute_interface(problem: Problem, expr: Matrix) -> Matrix:

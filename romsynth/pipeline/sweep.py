@@ -19,7 +19,9 @@ import sympy as sp
 
 from romsynth.certificate.records import Certificate
 from romsynth.filters.problem import problem_filter
-from romsynth.pipeline.certify import CertifyOptions, Progress, certify
+from romsynth.filters.rom import RomFilter
+from romsynth.interface.synthesis import with_interface
+from romsynth.pipeline.certify import CertifyOptions, CertifyRun, Progress, certify_run
 from romsynth.simulation.closed_loop import Trajectory, build_closed_loop, simulate
 from romsynth.spec.problem import Problem
 
@@ -120,21 +122,21 @@ def run_sweep(
         if variant.start.point is None:
             raise ValueError("simulate needs a start point (declare start.point or pass --start)")
         progress(f"alpha = {alpha:g}: certify")
-        cert = certify(variant, certify_options or CertifyOptions())
+        run = certify_run(variant, certify_options or CertifyOptions())
+        cert = run.certificate
         progress(f"alpha = {alpha:g}: simulate {overrides.horizon:g} s ({cert.status})")
-        loop = build_closed_loop(cert_problem(variant), problem_filter(variant))
+        loop = build_closed_loop(*_products(run))
         x0 = np.array([float(v) for v in variant.start.point])
         runs.append(SweepRun(alpha, cert, simulate(loop, x0, overrides.horizon)))
     return runs
 
 
-def cert_problem(problem: Problem) -> Problem:
-    """The problem with its interface synthesized when it asks for that."""
-    if problem.interface.synthesis is None:
-        return problem
-    from romsynth.interface.synthesis import synthesize_interface
-
-    return synthesize_interface(problem).problem
+def _products(run: CertifyRun) -> tuple[Problem, RomFilter]:
+    """The run's problem (its interface synthesized) and ROM filter, built once: the
+    filter only when the run stopped before building it."""
+    problem = run.context.problem
+    rom_filter = run.context.rom_filter
+    return problem, problem_filter(problem) if rom_filter is None else rom_filter
 
 
 @dataclass(frozen=True)
@@ -169,7 +171,7 @@ def remark_procedure(
     steps_out: list[RemarkStep] = []
     for _ in range(steps):
         variant = with_overrides(problem, Overrides(alpha=alpha, epsilon=epsilon))
-        variant = cert_problem(variant)
+        variant = with_interface(variant)
         loop = build_closed_loop(variant, problem_filter(variant), black_box=black_box)
         worst = min(simulate(loop, x0, horizon).min_h for x0 in points)
         steps_out.append(RemarkStep(alpha, epsilon, worst, worst >= 0))

@@ -80,8 +80,7 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
         raise RouteRefusal("the local route needs error coordinates with bounds (the domain D)")
     if model.closed_loop is None:
         raise RouteRefusal("the local route needs the interface as expressions, not a black box")
-    x, r = list(p.fom.states), list(p.interface.reference)
-    r_ff = list(p.interface.feedforward or ())
+    r, r_ff = list(p.interface.reference), list(p.interface.feedforward or ())
     z = [c.symbol for c in declared]
     T = sp.Matrix([c.expr for c in declared])
     if r_ff and T.free_symbols & set(r_ff):
@@ -93,46 +92,14 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
     _check_chart_invariant(p, chart)
     inverse = _inverse_map(p, T, z, chart)
     rdot = [sp.Symbol(f"{s.name}_dot", real=True) for s in r]
-    zdot = T.jacobian(x) * sp.Matrix(model.closed_loop) + T.jacobian(r) * sp.Matrix(rdot)
-    G = sp.Matrix([_tidy(e.subs(inverse)) for e in zdot])
-    w_all = rdot + r_ff
-    outside = G.free_symbols - set(z) - set(w_all)
-    if outside:
-        names = ", ".join(sorted(str(s) for s in outside))
-        raise RouteRefusal(
-            f"the error dynamics depend on {names}, not on z and w alone: this local route "
-            "needs them to depend on the error coordinates and the disturbance only"
-        )
-    at_zero = {s: 0 for s in z + w_all}
-    if any(_tidy(e.subs(at_zero)) != 0 for e in G):
-        raise RouteRefusal("z = 0 is not an equilibrium of the error dynamics (phi(0) != 0)")
-    A = Matrix(G.jacobian(z).subs(at_zero).applyfunc(_tidy))
-    E_rdot = Matrix(G.jacobian(rdot).subs(at_zero).applyfunc(_tidy))
-    E_ff = Matrix(G.jacobian(r_ff).subs(at_zero).applyfunc(_tidy)) if r_ff else sp.zeros(len(z), 0)
-    linear = A * sp.Matrix(z) + E_rdot * sp.Matrix(rdot)
-    if r_ff:
-        linear += E_ff * sp.Matrix(r_ff)
-    phi = Matrix((G - linear).applyfunc(_tidy))
-    uses_w = bool(phi.free_symbols & set(w_all))
+    G = _error_field(model, T, z, rdot, r_ff, inverse)
+    A, E_rdot, E_ff, phi = _split_linear(G, z, rdot, r_ff)
+    uses_w = bool(phi.free_symbols & set(rdot + r_ff))
     if uses_w:
-        E = Matrix(Matrix.hstack(E_rdot, E_ff)) if r_ff else E_rdot
-        w_kind = "rdot_and_rff" if r_ff else "rdot"
-        w_names = tuple(f"{s.name}_dot" for s in r) + tuple(f.name for f in r_ff)
-        w_symbols = tuple(w_all) if r_ff else tuple(rdot)
-        if p.certificate.disturbance_bound is None:
-            raise RouteRefusal(
-                "the remainder phi depends on w ("
-                + ", ".join(sorted(str(s) for s in phi.free_symbols & set(w_all)))
-                + "): declare certificate.disturbance_bound, the box |w_i| <= bound over "
-                "which it is sector-bounded"
-            )
+        E, w_kind, w_names, w_symbols = _disturbance_in_phi(p, phi, E_rdot, E_ff, r, rdot, r_ff)
     else:
         E, w_kind, w_names = _disturbance(E_rdot, E_ff, r, r_ff)
         w_symbols = tuple(rdot) + (tuple(r_ff) if w_kind == "rdot_and_rff" else ())
-    psi_minus_r = sp.Matrix(p.rom.control_projection - sp.Matrix(r)).subs(inverse)
-    C = Matrix(psi_minus_r.jacobian(z))
-    if (psi_minus_r - C * sp.Matrix(z)).applyfunc(_tidy) != sp.zeros(len(r), 1):
-        raise RouteRefusal("psi(x) - r is not a linear function C z of the error coordinates")
     return LocalErrorDynamics(
         names=tuple(s.name for s in z),
         symbols=tuple(z),
@@ -140,7 +107,7 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
         bounds=tuple(c.bound for c in declared),
         A=A,
         E=E,
-        C=C,
+        C=_output_map(p, r, z, inverse),
         phi=phi,
         M=None if uses_w else _factor(phi, z),
         w_kind=w_kind,
@@ -149,6 +116,63 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
         w_bound=p.certificate.disturbance_bound if uses_w else None,
         chart=chart,
     )
+
+
+def _error_field(model, T, z, rdot, r_ff, inverse) -> sp.Matrix:
+    """zdot = dT/dx f_cl(x) + dT/dr rdot, written in (z, w) by the inverse map."""
+    p = model.problem
+    x, r = list(p.fom.states), list(p.interface.reference)
+    zdot = T.jacobian(x) * sp.Matrix(model.closed_loop) + T.jacobian(r) * sp.Matrix(rdot)
+    G = sp.Matrix([_tidy(e.subs(inverse)) for e in zdot])
+    outside = G.free_symbols - set(z) - set(rdot + r_ff)
+    if outside:
+        names = ", ".join(sorted(str(s) for s in outside))
+        raise RouteRefusal(
+            f"the error dynamics depend on {names}, not on z and w alone: this local route "
+            "needs them to depend on the error coordinates and the disturbance only"
+        )
+    at_zero = {s: 0 for s in z + rdot + r_ff}
+    if any(_tidy(e.subs(at_zero)) != 0 for e in G):
+        raise RouteRefusal("z = 0 is not an equilibrium of the error dynamics (phi(0) != 0)")
+    return G
+
+
+def _split_linear(G, z, rdot, r_ff) -> tuple[Matrix, Matrix, Matrix, Matrix]:
+    """G = A z + E_rdot rdot + E_ff r_ff + phi(z, w): the Jacobians at 0 and the remainder."""
+    at_zero = {s: 0 for s in z + rdot + r_ff}
+    A = Matrix(G.jacobian(z).subs(at_zero).applyfunc(_tidy))
+    E_rdot = Matrix(G.jacobian(rdot).subs(at_zero).applyfunc(_tidy))
+    E_ff = Matrix(G.jacobian(r_ff).subs(at_zero).applyfunc(_tidy)) if r_ff else sp.zeros(len(z), 0)
+    linear = A * sp.Matrix(z) + E_rdot * sp.Matrix(rdot)
+    if r_ff:
+        linear += E_ff * sp.Matrix(r_ff)
+    return A, E_rdot, E_ff, Matrix((G - linear).applyfunc(_tidy))
+
+
+def _disturbance_in_phi(p, phi, E_rdot, E_ff, r, rdot, r_ff):
+    """E, the kind, names and symbols of w when the remainder phi depends on w (then the
+    declared box |w_i| <= disturbance_bound is required)."""
+    w_all = rdot + r_ff
+    if p.certificate.disturbance_bound is None:
+        raise RouteRefusal(
+            "the remainder phi depends on w ("
+            + ", ".join(sorted(str(s) for s in phi.free_symbols & set(w_all)))
+            + "): declare certificate.disturbance_bound, the box |w_i| <= bound over "
+            "which it is sector-bounded"
+        )
+    E = Matrix(Matrix.hstack(E_rdot, E_ff)) if r_ff else E_rdot
+    w_kind = "rdot_and_rff" if r_ff else "rdot"
+    w_names = tuple(f"{s.name}_dot" for s in r) + tuple(f.name for f in r_ff)
+    return E, w_kind, w_names, tuple(w_all) if r_ff else tuple(rdot)
+
+
+def _output_map(p, r, z, inverse) -> Matrix:
+    """C with psi(x) - r = C z exactly (eq. (lyap1) needs it linear)."""
+    psi_minus_r = sp.Matrix(p.rom.control_projection - sp.Matrix(r)).subs(inverse)
+    C = Matrix(psi_minus_r.jacobian(z))
+    if (psi_minus_r - C * sp.Matrix(z)).applyfunc(_tidy) != sp.zeros(len(r), 1):
+        raise RouteRefusal("psi(x) - r is not a linear function C z of the error coordinates")
+    return C
 
 
 def _tidy(e: sp.Expr) -> sp.Expr:

@@ -423,7 +423,26 @@ def check_solution(
     lyap1_matrix = exact.prove_positive_semidefinite_with_margin(
         exact.add(P, exact.scale(-rho, CtC))
     )
-    # lyap2 with exact multipliers
+    lyap2, multipliers, bounded = _check_decay(answer, d, V, lam, gamma)
+    return SosCheck(
+        lam,
+        gamma,
+        rho,
+        P,
+        V.to_sympy(),
+        lyap1,
+        lyap1_matrix,
+        lyap2,
+        tuple(multipliers),
+        tuple(bounded),
+        d.bounds,
+    )
+
+
+def _check_decay(answer: SosAnswer, d, V, lam: Fraction, gamma: Fraction):
+    """lyap2 exactly: -dV/dz (f + E w) - lambda V + gamma ||w||^2 - sum_k s_k (b_k^2 - z_k^2)
+    is SOS with each multiplier s_k SOS: (lyap2 check, multiplier checks, bounded k)."""
+    z, n, q = d.z, len(d.z), d.q
     spec2 = answer.solution.grams["lyap2"]
     zw = spec2.variables
     if len(zw) != n + q or zw[:n] != z:
@@ -453,20 +472,7 @@ def check_solution(
         g = RationalPolynomial.constant(zw, d.bounds[k] ** 2) - zk * zk
         p2 = p2 - s * g
     basis2, Q2 = answer.gram("lyap2")
-    lyap2 = check_gram(p2, basis2, Q2)
-    return SosCheck(
-        lam,
-        gamma,
-        rho,
-        P,
-        V.to_sympy(),
-        lyap1,
-        lyap1_matrix,
-        lyap2,
-        tuple(multipliers),
-        tuple(bounded),
-        d.bounds,
-    )
+    return check_gram(p2, basis2, Q2), multipliers, bounded
 
 
 def _quadratic_terms(P: exact.RationalMatrix, n: int) -> Mapping[Monomial, Fraction]:

@@ -180,27 +180,7 @@ def simulate(
 ) -> Trajectory:
     """Integrate the closed loop from ``x0`` for ``horizon`` seconds (stops on leaving Y)."""
     start = time.perf_counter()
-    lo, hi = _in_workspace(loop.problem)
-
-    def rhs(_t: float, state: np.ndarray) -> np.ndarray:
-        return loop.xdot(state)
-
-    def leave(_t: float, state: np.ndarray) -> float:
-        y = np.asarray(loop.signals(state)[1]).ravel()
-        return float(np.min(np.concatenate([y - lo, hi - y])))
-
-    leave.terminal = True
-    leave.direction = -1
-    sol = solve_ivp(
-        rhs,
-        (0.0, horizon),
-        np.asarray(x0, float),
-        method="DOP853",
-        rtol=rtol,
-        atol=atol,
-        dense_output=True,
-        events=leave,
-    )
+    sol = _integrate(loop, x0, horizon, rtol, atol)
     end = float(sol.t[-1])
     left = bool(sol.t_events[0].size) and end < horizon
     t = np.linspace(0.0, end, samples)
@@ -223,20 +203,58 @@ def simulate(
         end_time=end,
     )
     if monitor is not None:
-        V, B = _certificate_signals(monitor, X, h, refs)
-        j = int(np.argmax(V))
-        max_v, _ = _refine(lambda tt: -_V_at(loop, monitor, sol.sol(tt)), t, j, -V[j])
-        i = int(np.argmin(B))
-        min_b, _ = _refine(
-            lambda tt: (
-                float(loop.signals(sol.sol(tt))[0]) - _V_at(loop, monitor, sol.sol(tt)) / monitor.mu
-            ),
-            t,
-            i,
-            B[i],
-        )
-        traj.update(V=V, B=B, max_V=-max_v, min_B=min_b)
+        traj.update(_monitored(loop, monitor, sol, t, X, h, refs))
     return Trajectory(**traj, seconds=time.perf_counter() - start)
+
+
+def _integrate(loop: ClosedLoop, x0: np.ndarray, horizon: float, rtol: float, atol: float):
+    """solve_ivp (DOP853, dense output) of the closed loop, ended on leaving the box Y."""
+    lo, hi = _in_workspace(loop.problem)
+
+    def rhs(_t: float, state: np.ndarray) -> np.ndarray:
+        return loop.xdot(state)
+
+    def leave(_t: float, state: np.ndarray) -> float:
+        y = np.asarray(loop.signals(state)[1]).ravel()
+        return float(np.min(np.concatenate([y - lo, hi - y])))
+
+    leave.terminal = True
+    leave.direction = -1
+    return solve_ivp(
+        rhs,
+        (0.0, horizon),
+        np.asarray(x0, float),
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+        dense_output=True,
+        events=leave,
+    )
+
+
+def _monitored(
+    loop: ClosedLoop,
+    monitor: Monitor,
+    sol,
+    t: np.ndarray,
+    X: np.ndarray,
+    h: np.ndarray,
+    refs: np.ndarray,
+) -> dict:
+    """V and B along the samples, with the refined max V and min B between them."""
+    V, B = _certificate_signals(monitor, X, h, refs)
+    j = int(np.argmax(V))
+    max_v, _ = _refine(lambda tt: -_V_at(loop, monitor, sol.sol(tt)), t, j, -V[j])
+    i = int(np.argmin(B))
+    min_b, _ = _refine(
+        lambda tt: (
+            float(loop.signals(sol.sol(tt))[0]) - _V_at(loop, monitor, sol.sol(tt)) / monitor.mu
+        ),
+        t,
+        i,
+        B[i],
+    )
+    return dict(V=V, B=B, max_V=-max_v, min_B=min_b)
 
 
 def _V_at(loop: ClosedLoop, monitor: Monitor, state: np.ndarray) -> float:

@@ -411,6 +411,31 @@ def ldl_squares(variables, basis, G: RationalMatrix) -> list[tuple[Fraction, sp.
     return out
 
 
+def _solve_and_check(program, p: RationalPolynomial, basis: tuple, solver: str) -> tuple:
+    """(solution, exact proof or None, seconds of the check) from the backends in order.
+
+    Stops at the first answer whose Gram matrix passes the exact check, or that is
+    clearly not SOS in this basis (t < -NOT_SOS_TOLERANCE: another backend would not help).
+    """
+    last = None
+    for name in program.solver_order(solver):
+        sol = program.solve(name)
+        if sol.values is None:
+            last = (sol, None, 0.0)
+            continue
+        if float(sol.values["t"][0]) < -NOT_SOS_TOLERANCE:
+            # Clearly not SOS in this basis: check (it fails) and do not try another backend.
+            last = (sol, check_gram(p, basis, sol.gram("p")), 0.0)
+            break
+        start = time.perf_counter()
+        proof = check_gram(p, basis, sol.gram("p"))
+        seconds = time.perf_counter() - start
+        last = (sol, proof, seconds)
+        if proof.holds:
+            break
+    return last
+
+
 def sos_decomposition(
     expr: object,
     variables: Sequence[sp.Symbol],
@@ -439,23 +464,7 @@ def sos_decomposition(
         program.add_constraint(program.gram_variable("p") >> t * np.eye(len(basis)))
     program.add_constraint(t <= 1)
     program.maximize(t)
-    last = None
-    for name in program.solver_order(solver):
-        sol = program.solve(name)
-        if sol.values is None:
-            last = (sol, None, 0.0)
-            continue
-        if float(sol.values["t"][0]) < -NOT_SOS_TOLERANCE:
-            # Clearly not SOS in this basis: check (it fails) and do not try another backend.
-            last = (sol, check_gram(p, basis, sol.gram("p")), 0.0)
-            break
-        start = time.perf_counter()
-        proof = check_gram(p, basis, sol.gram("p"))
-        seconds = time.perf_counter() - start
-        last = (sol, proof, seconds)
-        if proof.holds:
-            break
-    sol, proof, seconds = last
+    sol, proof, seconds = _solve_and_check(program, p, basis, solver)
     if proof is None:
         proof = GramProof(
             "none",

@@ -86,6 +86,7 @@ def load_problem_text(text: str, file: str, source: ProblemSource | None = None)
     loaded = load_yaml_text(text, file)
     if not isinstance(loaded.data, dict):
         raise ProblemError("expected a mapping of problem fields at the top level", "", file, 1)
+    _refuse_planned_route(loaded, file)
     _check_keys(loaded.data, S.ProblemFile, (), loaded, file)
     try:
         spec = S.ProblemFile.model_validate(loaded.data)
@@ -97,6 +98,33 @@ def load_problem_text(text: str, file: str, source: ProblemSource | None = None)
 
     check_domains(problem, loaded, file)  # complex values and zero denominators
     return problem
+
+
+def _refuse_planned_route(loaded: LoadedYaml, file: str) -> None:
+    """``certificate.route`` (or an options block) naming a route not implemented yet.
+
+    Refused before the schema check, so the message says what the route is and which
+    routes are implemented rather than only that the value is not one of them.
+    """
+    section = loaded.data.get("certificate")
+    if not isinstance(section, dict):
+        return
+    route = section.get("route")
+    route = route.strip() if isinstance(route, str) else None
+    what = "route"
+    if route not in S.PLANNED_ROUTES:
+        route = next((r for r in S.PLANNED_ROUTES if r in section), None)
+        what = "an options block for route"
+    if route is None:
+        return
+    path: FieldPath = ("certificate", "route" if what == "route" else route)
+    raise ProblemError(
+        f"{what} '{route}' ({S.PLANNED_ROUTES[route]}): not implemented yet; the "
+        f"implemented routes are {', '.join(S.ROUTES)}",
+        format_path(path),
+        file,
+        loaded.line_of(path),
+    )
 
 
 def _refuse_non_doubles(problem: Problem, loaded, file: str) -> None:
@@ -709,8 +737,6 @@ class _Builder:
                 )
         options = getattr(section, section.route)
         if options is None:
-            if section.route == "given":
-                raise self.fail(("certificate", "given"), "route 'given' needs V, rho and decay")
             options = _DEFAULT_OPTIONS[section.route]()
         return tuple(options.model_dump().items())
 

@@ -31,10 +31,10 @@ __all__ = [
     "LmiOptions",
     "LocalOptions",
     "SosOptions",
-    "GivenOptions",
     "EmpiricalOptions",
     "FILTER_KINDS",
     "ROUTES",
+    "PLANNED_ROUTES",
 ]
 
 _EXPR_SCHEMA = {
@@ -52,7 +52,13 @@ MatrixRows = list[list[Expr]] | Expr
 Interval = Annotated[list[Expr], Field(min_length=2, max_length=2)]
 
 FILTER_KINDS = ("qp", "softplus", "gaussian", "sontag", "half_sontag")
-ROUTES = ("lmi", "local", "sos", "given", "empirical")
+ROUTES = ("lmi", "local", "sos", "empirical")
+"""The implemented certificate routes (``romsynth.routes.catalog.ROUTES`` has the same names)."""
+
+PLANNED_ROUTES = {
+    "given": "a simulation function V declared in the problem file",
+}
+"""Routes of the paper not implemented yet: refused on loading, naming what they would be."""
 
 
 class _Strict(BaseModel):
@@ -194,13 +200,6 @@ class SosOptions(_Strict):
     solver: Literal["clarabel", "scs"] = "clarabel"
 
 
-class GivenOptions(_Strict):
-    V: Expr = Field(description="the declared simulation function V(x, r, r_ff)")
-    rho: Expr
-    decay: Expr = Field(description="the claimed lambda")
-    iota: Expr = Field(default="0", description="the claimed iota")
-
-
 class EmpiricalOptions(_Strict):
     trajectories: int = Field(default=50, ge=1, le=100000)
     horizon: Expr = "10"
@@ -209,7 +208,10 @@ class EmpiricalOptions(_Strict):
 class CertificateSection(_Strict):
     """The certificate route and its domain (certification doc, sections 3 and 4)."""
 
-    route: Literal["lmi", "local", "sos", "given", "empirical"]
+    route: Literal["lmi", "local", "sos", "empirical"] = Field(
+        description="the route that proves the certificate ('given', a declared V, is not "
+        "implemented yet)"
+    )
     workspace: dict[Name, Interval] = Field(description="the box Y for y: name -> [lower, upper]")
     error_coordinates: list[ErrorCoordinateEntry] | None = None
     chart: dict[Name, Expr] | None = Field(
@@ -226,7 +228,6 @@ class CertificateSection(_Strict):
     lmi: LmiOptions | None = None
     local: LocalOptions | None = None
     sos: SosOptions | None = None
-    given: GivenOptions | None = None
     empirical: EmpiricalOptions | None = None
 
 

@@ -70,6 +70,10 @@ class Setting:
     @functools.cached_property
     def start_z(self) -> tuple[tuple[Fraction, Fraction], ...] | None:
         """[lo_i, hi_i] (Fractions) enclosing each z0_i = T_i(x0, kappa(pi(x0))), or None."""
+        return self.enclose_start(self.dynamics.expressions)
+
+    def enclose_start(self, expressions) -> tuple[tuple[Fraction, Fraction], ...] | None:
+        """Sound enclosures of the coordinates ``expressions`` at the start (x0, kappa(pi(x0)))."""
         from romsynth.bounds import Box, inf, sup
         from romsynth.core import exact
 
@@ -79,7 +83,7 @@ class Setting:
         y0 = self.start_y
         box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
         out = []
-        for e in self.dynamics.expressions:
+        for e in expressions:
             zi = sp.sympify(e).subs(x0).subs(r_sub)
             hi = sup(zi, box, quantity="z0", time_limit=2.0).rigorous
             lo = inf(zi, box, quantity="z0", time_limit=2.0).rigorous

@@ -11,42 +11,57 @@ constants it needs; the report says "no simulation data" otherwise.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from romsynth.certificate.records import Certificate
 from romsynth.spec.problem import Problem
 
+if TYPE_CHECKING:
+    from romsynth.filters.rom import RomFilter
+
 __all__ = ["write_nominal"]
 
 
 def write_nominal(
-    folder: Path, problem: Problem, certificate: Certificate, horizon: float = 10.0
+    folder: Path,
+    problem: Problem,
+    certificate: Certificate,
+    horizon: float = 10.0,
+    *,
+    rom_filter: RomFilter | None = None,
 ) -> Path | None:
-    """Simulate from the start and write ``folder/data/nominal.npz`` (module docstring)."""
-    from romsynth.filters.problem import problem_filter
-    from romsynth.pipeline.sweep import cert_problem
-    from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
+    """Simulate from the start and write ``folder/data/nominal.npz`` (module docstring).
 
-    needed = ("beta", "mu", "c", "lambda", "iota", "rho")
-    values = {n: certificate.constant(n) for n in needed}
-    if problem.start.point is None or any(v is None for v in values.values()):
+    Parameters
+    ----------
+    folder
+        The certificate folder (``data/`` is created in it).
+    problem
+        The problem the certificate was built on, with its interface synthesized when the
+        file asks for that (a certify run's ``run.context.problem``).
+    certificate
+        The certificate whose V, beta, mu, c, lambda, iota and rho are simulated.
+    horizon, rom_filter
+        Seconds simulated; the problem's ROM filter (``run.context.rom_filter``), built
+        from ``problem`` only when not given.
+
+    Returns
+    -------
+    Path or None
+        ``folder/data/nominal.npz``, or None when the certificate lacks what the run needs
+        (a start point, its constants, P, error coordinates) or the interface is a black box.
+
+    Raises
+    ------
+    ValueError
+        The problem's interface is still to be synthesized (pass the certify run's problem).
+    """
+    v = _constants(problem, certificate)
+    if v is None:
         return None
-    if "P" not in certificate.matrices or problem.interface.black_box:
-        return None
-    problem = cert_problem(problem)
-    coordinates = problem.certificate.error_coordinates
-    if not coordinates:
-        return None
-    expressions = tuple(c.expr for c in coordinates)
-    P = np.array(certificate.matrices["P"]["rows"], dtype=float)
-    v = {n: q.value for n, q in values.items()}
-    monitor = certificate_monitor(
-        problem, expressions, P, v["beta"], v["mu"], v["c"], certificate.V_polynomial()
-    )
-    loop = build_closed_loop(problem, problem_filter(problem))
-    x0 = np.array([float(s) for s in problem.start.point])
-    traj = simulate(loop, x0, horizon, monitor=monitor)
+    traj = _simulate(problem, certificate, v, horizon, rom_filter)
     bound = np.sqrt(
         traj.V[0] / v["rho"] * np.exp(-v["lambda"] * traj.t) + v["iota"] / (v["lambda"] * v["rho"])
     )
@@ -68,3 +83,41 @@ def write_nominal(
         iota=v["iota"],
     )
     return path
+
+
+def _constants(problem: Problem, certificate: Certificate) -> dict[str, float] | None:
+    """The certificate's beta, mu, c, lambda, iota and rho, or None when the nominal run
+    cannot be drawn (no start point, a missing constant, no P, no error coordinates, a
+    black-box interface)."""
+    needed = ("beta", "mu", "c", "lambda", "iota", "rho")
+    values = {n: certificate.constant(n) for n in needed}
+    if problem.start.point is None or any(v is None for v in values.values()):
+        return None
+    if "P" not in certificate.matrices or problem.interface.black_box:
+        return None
+    if problem.interface.control is None:
+        raise ValueError(
+            "write_nominal needs the problem with its synthesized interface (the certify "
+            "run's run.context.problem), not the problem as declared"
+        )
+    if not problem.certificate.error_coordinates:
+        return None
+    return {n: q.value for n, q in values.items()}
+
+
+def _simulate(problem: Problem, certificate: Certificate, v: dict, horizon: float, rom_filter):
+    """The closed loop from the start, monitored with the certificate's V and B."""
+    from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
+
+    expressions = tuple(c.expr for c in problem.certificate.error_coordinates)
+    P = np.array(certificate.matrices["P"]["rows"], dtype=float)
+    monitor = certificate_monitor(
+        problem, expressions, P, v["beta"], v["mu"], v["c"], certificate.V_polynomial()
+    )
+    if rom_filter is None:
+        from romsynth.filters.problem import problem_filter
+
+        rom_filter = problem_filter(problem)
+    loop = build_closed_loop(problem, rom_filter)
+    x0 = np.array([float(s) for s in problem.start.point])
+    return simulate(loop, x0, horizon, monitor=monitor)

@@ -168,6 +168,24 @@ def _sample_starts(problem, rom_filter, claim, start_map, count, rng) -> list[np
     return starts
 
 
+def _run_all(loop, monitor, claim: Claim, points: list, horizon: float) -> tuple:
+    """Simulate from every start: (violations, worst margin per kind, runs that left Y,
+    (worst margin, start) per run)."""
+    violations: list[Violation] = []
+    worst = {"h": np.inf, "V": np.inf, "B": np.inf}
+    left = 0
+    scored = []
+    for x0 in points:
+        loose, tight = _run_pair(loop, monitor, x0, horizon)
+        found, margins = _check_run(x0, loose, tight, claim)
+        violations += found
+        left += int(tight.left_workspace)
+        for k, v in margins.items():
+            worst[k] = min(worst[k], v)
+        scored.append((min(margins.values()), x0))
+    return violations, worst, left, scored
+
+
 def validate(
     problem: Problem,
     rom_filter: RomFilter,
@@ -200,18 +218,7 @@ def validate(
     monitor = _monitor(problem, claim)
     rng = np.random.default_rng(seed)
     points = list(extra_starts) + _sample_starts(problem, rom_filter, claim, start_map, starts, rng)
-    violations: list[Violation] = []
-    worst = {"h": np.inf, "V": np.inf, "B": np.inf}
-    left = 0
-    scored = []
-    for x0 in points:
-        loose, tight = _run_pair(loop, monitor, x0, horizon)
-        found, margins = _check_run(x0, loose, tight, claim)
-        violations += found
-        left += int(tight.left_workspace)
-        for k, v in margins.items():
-            worst[k] = min(worst[k], v)
-        scored.append((min(margins.values()), x0))
+    violations, worst, left, scored = _run_all(loop, monitor, claim, points, horizon)
     evaluations, falsified = 0, None
     if not violations and falsifier_budget > 0 and scored:
         falsified, evaluations, found = _falsify(

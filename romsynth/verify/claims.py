@@ -1,18 +1,25 @@
 """What a reader sees, re-established: exact twins, the hypotheses, the sentences.
 
-Three classes of claim that the proofs in ``checker`` do not cover by themselves:
+Three classes of claim that the proofs of the other claim groups (``dynamics``, ``lmis``,
+``theorem``, ``bounds``, ...) do not cover by themselves:
 
-- **Twins.** A certificate shows doubles and proves exact rationals. Every double with an
-  exact twin must be the nearest double of it (Python's ``float(Fraction)`` is correctly
-  rounded), every copy of a constant inside a condition must equal the constant, and a
-  condition's ``value`` and ``margin`` must carry their twins.
-- **Hypotheses.** Theorem 2 and Definition 1 hold only for alpha, epsilon, mu, rho,
-  lambda > 0, sigma > 0 (or omitted with delta = 0 proved), iota, c, gamma >= 0; the
-  gains must be the problem's; a condition must carry the label of the method that
-  establishes it, and every condition must be one this checker knows.
-- **Sentences.** The status, its summary, the guarantee, the scope and the notes are
-  rebuilt from the exact values verify re-established (``romsynth.certificate.explain``) and must be
-  the certificate's, word for word.
+- **Twins** (``exact_twin``, ``exact_twins``). A certificate shows doubles and proves
+  exact rationals. Every double with an exact twin must be the nearest double of it
+  (Python's ``float(Fraction)`` is correctly rounded), every copy of a constant inside a
+  condition must equal the constant, and a condition's ``value`` and ``margin`` must carry
+  their twins; a condition's value and margin are the rebuilt ones
+  (:func:`compare_condition`, ``<key>_value``, ``<key>_margin``).
+- **Hypotheses** (``status``, ``summary``, ``conditions_known``, ``labels``,
+  ``conditions_complete``, ``constants_known``, ``hypothesis_*``, ``declared_gains``,
+  ``sigma_allowed``, ``hypotheses``). Theorem 2 and Definition 1 hold only for alpha,
+  epsilon, mu, rho, lambda > 0, sigma > 0 (or omitted with delta = 0 proved, eq.
+  (issf-rom)), iota, c, gamma >= 0; the gains must be the problem's; a condition must
+  carry the label of the method that establishes it, and every condition must be one this
+  checker knows.
+- **Sentences** (``inflation``, ``guarantee``, ``scope``, ``notes``, ``prose_numbers``).
+  The status, its summary, the guarantee, the scope and the notes are rebuilt from the
+  exact values verify re-established (``romsynth.certificate.explain``) and must be the
+  certificate's, word for word; every number quoted in prose is a number checked.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from fractions import Fraction
 
 from romsynth.certificate import explain
 from romsynth.certificate.records import PROOF_LABELS, status_of, status_sentence
+from romsynth.verify.rational import fraction_or_none as _fraction
 
 __all__ = [
     "KNOWN_CONSTANTS",
@@ -98,13 +106,6 @@ _COPIES = {
     ("bound_delta", "beta_cap"): "beta_cap",
     ("bound_delta", "delta"): "delta",
 }
-
-
-def _fraction(text: object) -> Fraction | None:
-    try:
-        return Fraction(str(text))
-    except (ValueError, ZeroDivisionError):
-        return None
 
 
 def _twin_of(value: float | None, text: object, path: str) -> str | None:
@@ -196,8 +197,7 @@ def _condition_twins(cert, certified: bool) -> list[tuple[str, str]]:
     constants = {q.name: q for q in cert.constants}
     for c in cert.conditions:
         path = f"conditions[{c.key}]"
-        for name in ("value", "margin"):
-            value = getattr(c, name)
+        for name, value in (("value", c.value), ("margin", c.margin)):
             if value is None:
                 if name in c.exact:
                     bad.append((f"{path}.{name}", f"{path}.{name}: an exact twin with no value"))
@@ -300,8 +300,7 @@ def check_labels(ck) -> None:
             )
     dupes = sorted({k for k in keys if keys.count(k) > 1})
     missing = [k for k in _REQUIRED if k not in keys]
-    if ck.cert.route == "local":
-        missing += [] if "sector_bound" in keys else ["sector_bound"]
+    missing += [k for k in ck.proof.requires if k not in keys]  # e.g. the local sector
     ck.require(
         "conditions_complete",
         not missing and not dupes,
@@ -325,6 +324,30 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
         f"constants[{unknown[0]}]" if unknown else "constants",
     )
     values = {q.name: Fraction(q.exact) for q in cert.constants if q.exact is not None}
+    _check_signs(ck, values)
+    _check_declared_gains(ck, problem.safety, values)
+    _check_delta_label(ck, d_is_zero)
+    s = problem.safety
+    ck.require(
+        "sigma_allowed",
+        s.sigma is not None or d_is_zero,
+        "sigma declared"
+        if s.sigma is not None
+        else "sigma omitted: d = 0 proved (re-derived), "
+        "and the filter built from the problem then has no 1/sigma term",
+        "conditions[sigma_allowed]",
+    )
+    ck.record(
+        "hypotheses",
+        True,
+        "alpha, epsilon, lambda, mu, rho, beta > 0; gamma, iota, c, wbar and every bound "
+        ">= 0; the gains are the problem's",
+    )
+    return values
+
+
+def _check_signs(ck, values: dict[str, Fraction]) -> None:
+    """alpha, epsilon, lambda, mu, rho, beta, sigma > 0; the other constants >= 0."""
     for name in _POSITIVE:
         if name in values and not values[name] > 0:
             ck.require(
@@ -341,7 +364,10 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
                 f"{name} = {float(values[name]):.6g} must be >= 0 (Definition 1, Theorem 2)",
                 f"constants[{name}]",
             )
-    s = problem.safety
+
+
+def _check_declared_gains(ck, s, values: dict[str, Fraction]) -> None:
+    """alpha, epsilon (and sigma when declared) are the problem's, exactly."""
     declared = {"alpha": s.alpha, "epsilon": s.epsilon}
     if s.sigma is not None:
         declared["sigma"] = s.sigma
@@ -359,7 +385,11 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
             "declared_gains", False, "the certificate has a sigma the problem does not declare",
             "constants[sigma]",
         )  # fmt: skip
-    delta = cert.condition("bound_delta")
+
+
+def _check_delta_label(ck, d_is_zero: bool) -> None:
+    """bound_delta is ``symbolic`` exactly when d = 0 is proved, else ``interval``."""
+    delta = ck.cert.condition("bound_delta")
     if delta is not None and delta.label != ("symbolic" if d_is_zero else "interval"):
         ck.require(
             "labels",
@@ -369,22 +399,6 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
                "interval bound"),
             "conditions[bound_delta].label",
         )  # fmt: skip
-    ck.require(
-        "sigma_allowed",
-        s.sigma is not None or d_is_zero,
-        "sigma declared"
-        if s.sigma is not None
-        else "sigma omitted: d = 0 proved (re-derived), "
-        "and the filter built from the problem then has no 1/sigma term",
-        "conditions[sigma_allowed]",
-    )
-    ck.record(
-        "hypotheses",
-        True,
-        "alpha, epsilon, lambda, mu, rho, beta > 0; gamma, iota, c, wbar and every bound "
-        ">= 0; the gains are the problem's",
-    )
-    return values
 
 
 def compare_condition(

@@ -70,6 +70,9 @@ import numpy as np
 import sympy as sp
 from flint import arb, arb_series, ctx, fmpq, fmpq_mat
 
+from romsynth.verify.rational import fq as _fq
+from romsynth.verify.rational import positive_definite
+
 __all__ = [
     "Bound",
     "LowerBound",
@@ -134,10 +137,6 @@ def _fraction(value: object) -> Fraction:
         r = sp.Rational(expr)  # exact: the Float's binary value
         return Fraction(int(r.p), int(r.q))
     raise ValueError(f"not an exact rational number: {value!r}")
-
-
-def _fq(value: Fraction) -> fmpq:
-    return fmpq(value.numerator, value.denominator)
 
 
 def _frac(value: fmpq) -> Fraction:
@@ -1139,7 +1138,7 @@ def _gram_bound(gram: fmpq_mat, estimate: float) -> fmpq | None:
         value = estimate * (1 + slack) + 1e-300
         man, exp = math.frexp(value)
         t2 = fmpq(math.ceil(man * 2**53), 2**53) * fmpq(2) ** exp
-        if _positive_definite(_scaled_identity(n, t2) - gram):
+        if positive_definite(_scaled_identity(n, t2) - gram)[0]:  # Sylvester, exact
             return t2
         slack *= 1000
     return None
@@ -1147,20 +1146,6 @@ def _gram_bound(gram: fmpq_mat, estimate: float) -> fmpq | None:
 
 def _scaled_identity(n: int, value: fmpq) -> fmpq_mat:
     return fmpq_mat(n, n, [value if i == j else fmpq(0) for i in range(n) for j in range(n)])
-
-
-def _positive_definite(m: fmpq_mat) -> bool:
-    """Sylvester: every leading principal minor > 0 (exact)."""
-    n = m.nrows()
-    if n == 1:
-        return m[0, 0] > 0
-    if n == 2:
-        return m[0, 0] > 0 and m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0] > 0
-    for k in range(1, n + 1):
-        sub = fmpq_mat(k, k, [m[i, j] for i in range(k) for j in range(k)])
-        if not sub.det() > 0:
-            return False
-    return True
 
 
 def _largest_eigenvalue(gram: fmpq_mat) -> float:
@@ -1275,6 +1260,21 @@ class LowerBound:
 
 
 # ---------------------------------------------------------------------------- search
+class _Frontier:
+    """The boxes still open (a heap by upper bound) and those too narrow to split."""
+
+    def __init__(self) -> None:
+        self.heap: list = []
+        self.final: list[fmpq | None] = []  # boxes too narrow to split
+        self.final_top = -math.inf
+        self.counter = 0
+
+    def push(self, lo, hi, upper, flags) -> None:
+        self.counter += 1
+        key = -math.inf if upper is None else -float(upper)
+        heapq.heappush(self.heap, (key, self.counter, upper, lo, hi, flags))
+
+
 class _Search:
     def __init__(
         self,
@@ -1413,72 +1413,73 @@ class _Search:
         return dim
 
     def run(self) -> tuple[fmpq | None, bool, str, bool]:
-        heap: list = []
-        final: list[fmpq | None] = []  # boxes too narrow to split
-        final_top = -math.inf
-        counter = 0
-
-        def push(lo, hi, upper, flags):
-            nonlocal counter
-            counter += 1
-            key = -math.inf if upper is None else -float(upper)
-            heapq.heappush(heap, (key, counter, upper, lo, hi, flags))
-
+        """(upper bound, converged, reason, the set is empty): best-first branch and bound."""
+        frontier = _Frontier()
         lo, hi = list(self.lo0), list(self.hi0)
         with _precision():
             self.sample([(a + b) / 2 for a, b in zip(lo, hi, strict=True)], False)
             self.random_points(_RANDOM_SAMPLES)
             first = self.visit(lo, hi, 0)
             if first is not None:
-                push(lo, hi, *first)
-            reason, converged = "box budget exhausted", False
-            while True:
-                if not heap:
-                    reason, converged = "all boxes final", True
-                    break
-                key, _, upper, lo, hi, flags = heap[0]
-                top = max(math.inf if upper is None else float(upper), final_top)
-                if (
-                    self.target is not None
-                    and self.best is not None
-                    and (_fq(Fraction(self.best)) > self.target)
-                ):
-                    reason = "violated: a sampled value exceeds the target"
-                    break
-                if self.target is not None and top <= float(self.target) * (1 + 1e-15):
-                    exact = self.exact_max(heap, final)
-                    if exact is not None and exact <= self.target:
-                        reason, converged = "target confirmed", True
-                        break
-                if self.best is not None and top - self.best <= max(
-                    self.rel_tol * abs(self.best), self.abs_tol
-                ):
-                    reason, converged = "gap met", True
-                    break
-                if self.boxes >= self.max_boxes:
-                    break
-                if self.deadline is not None and time.monotonic() > self.deadline:
-                    reason = "time limit"
-                    break
-                heapq.heappop(heap)
-                dim = self.split_dim(lo, hi)
-                if dim is None:
-                    final.append(upper)
-                    final_top = max(final_top, math.inf if upper is None else float(upper))
-                    continue
-                mid = [(a + b) / 2 for a, b in zip(lo, hi, strict=True)]
-                self.sample(mid, bool(flags & 2))
-                m = mid[dim]
-                left_hi, right_lo = list(hi), list(lo)
-                left_hi[dim] = m
-                right_lo[dim] = m
-                for a, b in ((lo, left_hi), (right_lo, hi)):
-                    out = self.visit(a, b, flags)
-                    if out is not None:
-                        push(a, b, *out)
-        if not heap and not final:
+                frontier.push(lo, hi, *first)
+            reason, converged = self.search(frontier)
+        if not frontier.heap and not frontier.final:
             return None, converged, "the set is empty", True
-        return self.exact_max(heap, final), converged, reason, False
+        return self.exact_max(frontier.heap, frontier.final), converged, reason, False
+
+    def search(self, frontier: _Frontier) -> tuple[str, bool]:
+        """Bisect the box with the largest upper bound until a stopping rule holds."""
+        while frontier.heap:
+            _, _, upper, lo, hi, flags = frontier.heap[0]
+            stop = self.stop(frontier, upper)
+            if stop is not None:
+                return stop
+            heapq.heappop(frontier.heap)
+            self.branch(frontier, upper, lo, hi, flags)
+        return "all boxes final", True
+
+    def stop(self, frontier: _Frontier, upper: fmpq | None) -> tuple[str, bool] | None:
+        """(reason, converged) when the search stops at the top box, else None."""
+        top = max(math.inf if upper is None else float(upper), frontier.final_top)
+        if (
+            self.target is not None
+            and self.best is not None
+            and (_fq(Fraction(self.best)) > self.target)
+        ):
+            return "violated: a sampled value exceeds the target", False
+        if self.target is not None and top <= float(self.target) * (1 + 1e-15):
+            exact = self.exact_max(frontier.heap, frontier.final)
+            if exact is not None and exact <= self.target:
+                return "target confirmed", True
+        if self.best is not None and top - self.best <= max(
+            self.rel_tol * abs(self.best), self.abs_tol
+        ):
+            return "gap met", True
+        if self.boxes >= self.max_boxes:
+            return "box budget exhausted", False
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            return "time limit", False
+        return None
+
+    def branch(self, frontier: _Frontier, upper, lo: list, hi: list, flags: int) -> None:
+        """Bisect the box along its widest dimension (or keep it as final when too narrow)."""
+        dim = self.split_dim(lo, hi)
+        if dim is None:
+            frontier.final.append(upper)
+            frontier.final_top = max(
+                frontier.final_top, math.inf if upper is None else float(upper)
+            )
+            return
+        mid = [(a + b) / 2 for a, b in zip(lo, hi, strict=True)]
+        self.sample(mid, bool(flags & 2))
+        m = mid[dim]
+        left_hi, right_lo = list(hi), list(lo)
+        left_hi[dim] = m
+        right_lo[dim] = m
+        for a, b in ((lo, left_hi), (right_lo, hi)):
+            out = self.visit(a, b, flags)
+            if out is not None:
+                frontier.push(a, b, *out)
 
     @staticmethod
     def exact_max(heap, final) -> fmpq | None:

@@ -27,13 +27,13 @@ function, bounds, beta, mu, c), and after certification ``validation`` and ``cod
 
 from __future__ import annotations
 
+# core is the first stage: the certificate's Condition and Quantity records are duck-typed
+# here (``holds``, ``title``, ``label``, ``detail``, ``name``), never imported
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
-
-from romsynth.certificate.records import Condition, Quantity
 
 __all__ = [
     "PRODUCTS",
@@ -122,8 +122,8 @@ class Context:
     theorem: Any = None
     validation: Any = None
     code: Any = None
-    conditions: tuple[Condition, ...] = ()
-    constants: tuple[Quantity, ...] = ()
+    conditions: tuple[Any, ...] = ()  # certificate Conditions
+    constants: tuple[Any, ...] = ()  # certificate Quantities
     started: float = field(default_factory=time.perf_counter)
 
     def with_products(self, **products: Any) -> Context:
@@ -137,9 +137,7 @@ class Context:
                 raise ValueError(f"a stage returned no {name!r}")
         return dataclasses.replace(self, **products)
 
-    def recording(
-        self, conditions: Sequence[Condition] = (), constants: Sequence[Quantity] = ()
-    ) -> Context:
+    def recording(self, conditions: Sequence[Any] = (), constants: Sequence[Any] = ()) -> Context:
         """A new context with these conditions and constants appended (and reported)."""
         for c in conditions:
             mark = "holds" if c.holds else "FAILS"
@@ -154,7 +152,7 @@ class Context:
         """A timed progress line (``[  1.23 s] text``)."""
         self.progress(f"[{time.perf_counter() - self.started:6.2f} s] {text}")
 
-    def constant(self, name: str) -> Quantity | None:
+    def constant(self, name: str) -> Any:
         return next((q for q in self.constants if q.name == name), None)
 
     @property
@@ -167,7 +165,7 @@ class Context:
 class Refusal:
     """Why a stage cannot run here: the failing condition, recorded in the certificate."""
 
-    condition: Condition
+    condition: Any  # a failing certificate Condition
 
     def __post_init__(self) -> None:
         if self.condition.holds:
@@ -179,8 +177,8 @@ class Applied:
     """What a stage returns: the new context, the conditions and constants it established."""
 
     context: Context
-    conditions: tuple[Condition, ...] = ()
-    constants: tuple[Quantity, ...] = ()
+    conditions: tuple[Any, ...] = ()
+    constants: tuple[Any, ...] = ()
 
 
 class Stage(Protocol):

@@ -1,0 +1,395 @@
+"""The stages the LMI, local and SOS routes contribute (``Route.stages``).
+
+- :class:`ErrorDynamicsStage`: the exact error dynamics zdot = A z + E w (+ phi) and
+  psi(x) - r = C z (certification doc, section 3), by the route's ``derive``;
+- :class:`StabilityStage`: the fastest certifiable decay -2 max Re eig(A) exceeds alpha
+  (else the gain condition lambda >= alpha + eps mu / (4 rho) cannot hold);
+- :class:`SectorStage` (local route): ||phi|| <= L ||z|| (+ L_w ||w||), or row-wise
+  |phi_i| <= sum_j L_ij |z_j|, each bound sound (the bounder);
+- :class:`SweepStage`: the route's program swept over lambda, every answer checked
+  exactly (:func:`romsynth.theorem.search.sweep`): the candidates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import sympy as sp
+
+from romsynth.certificate.records import Condition, Quantity
+from romsynth.core import exact
+from romsynth.core.stage import Applied, Context, Refusal
+from romsynth.theorem.search import sweep
+from romsynth.theorem.setting import w_vanishes
+
+__all__ = [
+    "Candidates",
+    "ErrorDynamicsStage",
+    "SectorBound",
+    "SectorStage",
+    "StabilityStage",
+    "SweepStage",
+]
+
+
+def _truncated(text: str, limit: int = 400) -> str:
+    return text if len(text) <= limit else text[:limit] + " ... (truncated)"
+
+
+class ErrorDynamicsStage:
+    """zdot = A z + E w (+ phi(z)) and psi(x) - r = C z, exactly (the route's form)."""
+
+    name = "error dynamics"
+
+    def accepts(self, ctx: Context) -> Refusal | None:
+        return None
+
+    def apply(self, ctx: Context) -> Applied:
+        from romsynth.model.error_dynamics import RouteRefusal
+
+        route = ctx.route
+        try:
+            dynamics = route.derive(ctx.model)
+        except RouteRefusal as exc:
+            failed = Condition(
+                "linear_error_dynamics",
+                route.dynamics_title,
+                f"certification doc, section 3 ({route.doc_name} route)",
+                False,
+                "symbolic",
+                detail=str(exc),
+            )
+            return Applied(ctx, (failed,))
+        detail = f"z = ({', '.join(dynamics.names)}), w = {dynamics.w_kind}"
+        if route.remainder:
+            detail += f", phi = {_truncated(str([sp.sstr(e) for e in dynamics.phi]))}"
+        holds = Condition(
+            "linear_error_dynamics",
+            route.dynamics_title + " and psi(x) - r = C z",
+            "certification doc, section 3",
+            True,
+            "symbolic",
+            detail=detail,
+        )
+        return Applied(ctx.with_products(dynamics=dynamics), (holds,))
+
+
+class StabilityStage:
+    """The tracking loop decays faster than alpha: lambda in (alpha, -2 max Re eig A)."""
+
+    name = "stability"
+
+    def accepts(self, ctx: Context) -> Refusal | None:
+        from romsynth.routes.lmi import max_decay
+
+        A = np.array(ctx.dynamics.A, dtype=float)
+        top = max_decay(A)
+        alpha = float(ctx.problem.safety.alpha)
+        if top > alpha:
+            # only a failure is recorded: when it holds, the exact LMI check at the chosen
+            # lambda and the gain condition (lambda > alpha) are the proof
+            return None
+        eig = float(np.max(np.linalg.eigvals(A).real))
+        if eig >= 0:
+            detail = (
+                f"the tracking loop is not stable: max Re eig(A) = {eig:.6g} >= 0, so no "
+                "simulation function of this form exists; fix the interface gains"
+            )
+        else:
+            detail = (
+                f"the fastest certifiable decay -2 max Re eig(A) = {top:.6g} does not exceed "
+                f"alpha = {alpha:.6g}: the gain condition lambda >= alpha + eps mu/(4 rho) "
+                "cannot hold; lower alpha or speed up the tracking loop"
+            )
+        return Refusal(
+            Condition(
+                "decay_above_alpha",
+                "the tracking loop decays faster than alpha (lambda in (alpha, -2 max Re eig A))",
+                "eq. (gain-conditions)",
+                False,
+                "sampled",
+                value=top,
+                margin=top - alpha,
+                detail=detail + " (floating-point eigenvalues of the exact A)",
+            )
+        )
+
+    def apply(self, ctx: Context) -> Applied:
+        return Applied(ctx)
+
+
+# --------------------------------------------------------------------------- sector
+@dataclass(frozen=True)
+class SectorBound:
+    """The sound sector bound of the remainder phi (local route).
+
+    ``L`` (and ``L_w`` when phi depends on w) bound ||phi|| <= L ||z|| + L_w ||w||;
+    ``rows`` = (Lz, Lw) bound |phi_i| <= sum_j Lz_ij |z_j| + sum_k Lw_ik |w_k| (then ``L``
+    is the largest entry). Exact rationals, rounded up.
+    """
+
+    L: Fraction
+    L_w: Fraction | None = None
+    rows: tuple | None = None
+
+    def matrices(self) -> dict[str, dict]:
+        if self.rows is None:
+            return {}
+        Lz, Lw = self.rows
+        return {
+            "L_rows": {
+                "rows": [
+                    list(map(float, rz)) + list(map(float, rw))
+                    for rz, rw in zip(Lz, Lw, strict=True)
+                ],
+                "exact": [
+                    [exact.fraction_text(v) for v in list(rz) + list(rw)]
+                    for rz, rw in zip(Lz, Lw, strict=True)
+                ],
+            }
+        }
+
+
+class SectorStage:
+    """The sector bound ||phi(z)|| <= L ||z|| (+ L_w ||w||) on the domain (sound)."""
+
+    name = "sector bound"
+
+    def accepts(self, ctx: Context) -> Refusal | None:
+        return None
+
+    def apply(self, ctx: Context) -> Applied:
+        dynamics = ctx.dynamics
+        rows = ctx.problem.certificate.option("sector", "norm") == "rows"
+        if rows and not dynamics.phi.is_zero_matrix:
+            return _row_sector(ctx)
+        return _norm_sector(ctx)
+
+
+def _norm_sector(ctx: Context) -> Applied:
+    from romsynth.routes.local import sector_bound
+
+    dynamics = ctx.dynamics
+    result = sector_bound(dynamics)
+    if result is None:
+        q = Quantity("L", 0.0, "symbolic", "phi = 0: no remainder", exact="0")
+        return _sector_applied(ctx, SectorBound(Fraction(0)), q, None)
+    on_w = dynamics.phi_depends_on_w
+    domain = "D x {|w_i| <= w_bound}" if on_w else "D"
+    how = (
+        f"sup over {domain} of ||d phi / dz||_2 (mean value theorem)"
+        if dynamics.M is None
+        else "sup over D of ||M(z)||_2 with phi = M(z) z (exact factor)"
+    )
+    q = _sector_quantity("L", result.z, how)
+    qw = None
+    if result.w is not None:
+        qw = _sector_quantity("L_w", result.w, f"sup over {domain} of ||d phi / dw||_2")
+    sound = q.label == "interval" and (qw is None or qw.label == "interval")
+    bound = None
+    if sound:
+        L_w = None if qw is None else exact.to_fraction(float(qw.value))
+        bound = SectorBound(exact.to_fraction(float(q.value)), L_w)
+    return _sector_applied(ctx, bound, q, qw)
+
+
+def _sector_quantity(name: str, result, how: str) -> Quantity:
+    if result.upper is None:
+        return Quantity(name, result.lower, "sampled", f"NOT proved: {result.reason}")
+    return Quantity(
+        name,
+        result.upper,
+        "interval",
+        how,
+        exact=exact.fraction_text(exact.to_fraction(float(result.upper))),
+        lower=result.lower,
+        ratio=result.ratio,
+    )
+
+
+def _sector_applied(ctx: Context, bound, q: Quantity, qw: Quantity | None) -> Applied:
+    from romsynth.theorem.records import exact_of, weakest
+
+    statement = "||phi(z)|| <= L ||z|| on the domain D = {|z_i| <= bound_i}"
+    ok_z = q.label in ("interval", "symbolic")
+    detail = f"L = {q.value:.6g} ({q.how})" if ok_z else f"L {q.how}"
+    label, constants = q.label, [q]
+    if qw is not None:
+        constants.append(qw)
+        statement = (
+            "||phi(z, w)|| <= L ||z|| + L_w ||w|| on D x {|w_i| <= w_bound} "
+            f"(w_bound = {float(ctx.dynamics.w_bound):.6g})"
+        )
+        detail += f"; L_w = {qw.value:.6g} ({qw.how})"
+        label = weakest([q.label, qw.label])
+    condition = Condition(
+        "sector_bound",
+        statement,
+        "certification doc, section 3 (S-procedure)",
+        bound is not None,
+        label,
+        value=exact_of(q),
+        detail=detail,
+    )
+    if bound is not None:
+        ctx = ctx.with_products(sector=bound)
+    return Applied(ctx, (condition,), tuple(constants))
+
+
+def _row_sector(ctx: Context) -> Applied:
+    """|phi_i| <= sum_j L_ij |z_j| (+ Lw_ik |w_k|): every entry bounded soundly."""
+    from romsynth.routes.local import row_sector_bounds
+
+    bounds = row_sector_bounds(ctx.dynamics)
+    Lz, Lw = bounds.matrices()
+    entries = [b for row in bounds.z + bounds.w for b in row if b is not None]
+    missing = [getattr(b, "quantity", "?") for b in entries if b.upper is None]
+    largest = max((b.upper for b in entries if b.upper is not None), default=0.0)
+    constant = Quantity(
+        "L_rows_max",
+        largest,
+        "interval" if not missing else "sampled",
+        "the largest entry bound sup |d phi_i / d zeta_j| over the domain",
+        exact=exact.fraction_text(exact.to_fraction(float(largest))),
+    )
+    condition = _row_condition(entries, missing, largest)
+    if missing:
+        return Applied(ctx, (condition,), (constant,))
+    up = exact.to_fraction
+    rows = ([[up(float(v)) for v in r] for r in Lz], [[up(float(v)) for v in r] for r in Lw])
+    top = max((v for r in rows[0] + rows[1] for v in r), default=0)
+    bound = SectorBound(top, None, rows)
+    return Applied(ctx.with_products(sector=bound), (condition,), (constant,))
+
+
+def _row_condition(entries, missing, largest: float) -> Condition:
+    ok = not missing
+    worst = max(
+        entries, key=lambda b: (b.upper or 0) / max(b.lower or 1e-300, 1e-300), default=None
+    )
+    if not ok:
+        detail = f"entries not bounded: {', '.join(map(str, missing[:5]))}"
+    else:
+        detail = f"{len(entries)} entries bounded, largest {largest:.6g}"
+        if worst is not None and worst.upper and worst.lower:
+            detail += f"; loosest upper/sampled ratio {worst.upper / max(worst.lower, 1e-300):.3g}"
+    return Condition(
+        "sector_bound",
+        "|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on the domain (every entry a "
+        "sound bound of |d phi_i / d(z, w)_j|)",
+        "certification doc, section 3 (S-procedure, one multiplier per row)",
+        ok,
+        "interval" if ok else "sampled",
+        value=exact.to_fraction(float(largest)),
+        detail=detail,
+    )
+
+
+# ---------------------------------------------------------------------------- sweep
+@dataclass(frozen=True)
+class Candidates:
+    """The checked simulation functions of the lambda sweep, and every solve of it."""
+
+    functions: tuple
+    points: tuple
+
+    def records(self) -> tuple[dict[str, object], ...]:
+        return tuple(p.record() for p in self.points)
+
+
+class SweepStage:
+    """The route's program swept over lambda in (alpha, lambda_max), checked exactly."""
+
+    name = "lambda sweep"
+
+    def accepts(self, ctx: Context) -> Refusal | None:
+        return None
+
+    def apply(self, ctx: Context) -> Applied:
+        from romsynth.routes.lmi import decay_grid
+
+        p, dynamics, route = ctx.problem, ctx.dynamics, ctx.route
+        E = _disturbance_input(ctx)
+        program = route.program(ctx, E)
+        alpha = float(p.safety.alpha)
+        top = _top_decay(dynamics)
+        grid = decay_grid(alpha, top, int(p.certificate.option("lambda_samples", 40)))
+        ctx.stage(f"LMI sweep: {len(grid)} decay rates in ({alpha:.4g}, {top:.6g})")
+        functions, points = sweep(program, grid, lambda a, c: route.wrap(a, c, dynamics))
+        ctx.stage(f"LMI sweep: {len(functions)} of {len(points)} answers passed the exact check")
+        candidates = Candidates(functions, points)
+        ctx = ctx.with_products(candidates=candidates)
+        if functions:
+            return Applied(ctx)
+        detail = f"no solver answer at any of {len(grid)} decay rates passed the exact check"
+        detail += route.sweep_failure(ctx, E, float(grid[0]))
+        failed = Condition(
+            "lyap2",
+            "the decay LMI holds (Vdot <= -lambda V + gamma ||w||^2)",
+            "eq. (lyap2)",
+            False,
+            "sdp+check",
+            detail=detail,
+        )
+        return Applied(ctx, (failed,))
+
+
+def _top_decay(dynamics) -> float:
+    from romsynth.routes.lmi import max_decay
+
+    return max_decay(np.array(dynamics.A, dtype=float))
+
+
+def _disturbance_input(ctx: Context):
+    """E, or no disturbance input when w vanishes identically (d = 0 proved)."""
+    dynamics = ctx.dynamics
+    if w_vanishes(ctx.model, dynamics):
+        return sp.zeros(dynamics.size, 0)
+    return dynamics.E
+
+
+def sector_tolerance(ctx: Context, E, lam: float, steps: int = 12) -> str:
+    """The clashing numbers of a failed sector LMI: the largest fraction t of the sound
+    sector bounds (L, L_w) for which the LMI still passes the exact check at lambda."""
+    sector = ctx.sector
+    if not sector or not sector.L:
+        return ""
+    route, L = ctx.route, float(sector.L)
+    Lw = None if sector.L_w is None else float(sector.L_w)
+
+    def passes(t: float) -> bool:
+        program = route.sector_program(ctx, E, _scaled(sector, t))
+        _, check = program.solve_checked(lam)
+        return check is not None and check.holds
+
+    if not passes(1e-6):
+        return f"; even a vanishing sector bound fails at lambda = {lam:.4g}"
+    low, high = 1e-6, 1.0
+    for _ in range(steps):
+        mid = math.sqrt(low * high)
+        low, high = (mid, high) if passes(mid) else (low, mid)
+    if sector.rows is not None:
+        return (
+            f"; at lambda = {lam:.4g} the row-wise sector LMI passes only with every bound "
+            f"L_ij scaled by {low:.3g} (the largest, {L:.4g}, would have to be "
+            f"{low * L:.4g}): shrink the domain D (and the disturbance box), or speed up "
+            "the tracking loop"
+        )
+    limit = f"L <= {low * L:.4g}" + ("" if Lw is None else f", L_w <= {low * Lw:.4g}")
+    return (
+        f"; at lambda = {lam:.4g} the sector LMI passes only up to {limit}, while the sound "
+        f"bound is L = {L:.4g}"
+        + ("" if Lw is None else f", L_w = {Lw:.4g}")
+        + f" ({1 / low:.3g} times too large): shrink the domain D (and the disturbance box), "
+        "or speed up the tracking loop"
+    )
+
+
+def _scaled(sector: SectorBound, t: float) -> dict:
+    """The sector bounds scaled by t, as floats (the tolerance search only)."""
+    if sector.rows is not None:
+        return {"rows": tuple([[t * float(v) for v in r] for r in m] for m in sector.rows)}
+    return {"L": t * float(sector.L), "L_w": None if sector.L_w is None else t * float(sector.L_w)}

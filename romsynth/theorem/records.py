@@ -1,0 +1,407 @@
+"""The certificate's records of Theorem 2: its conditions and constants, from typed results.
+
+Each function turns a result of the searches (:mod:`romsynth.theorem.search`) into the
+:class:`~romsynth.certificate.records.Condition` or
+:class:`~romsynth.certificate.records.Quantity` the certificate states, with how it was
+established (the label). Order matters: the certificate lists them in the order
+:func:`theorem_records` returns them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from fractions import Fraction
+
+import sympy as sp
+
+from romsynth.certificate import explain
+from romsynth.certificate.records import Condition, Quantity
+from romsynth.core import exact
+from romsynth.theorem import arithmetic as thm
+from romsynth.theorem.region import DELTA_METHOD, Bounds
+from romsynth.theorem.search import CAP_FACTOR, Final, Outcome, box_comparison, w_box
+from romsynth.theorem.start import start_condition
+
+__all__ = [
+    "Records",
+    "bound_condition",
+    "exact_of",
+    "separation_condition",
+    "theorem_records",
+    "weakest",
+]
+
+#: The labels from the weakest to the strongest (the status is the weakest).
+_STRENGTH = ("sampled", "empirical", "interval", "sdp+check", "symbolic")
+
+
+def weakest(labels: list[str]) -> str:
+    for label in _STRENGTH:
+        if label in labels:
+            return label
+    return "symbolic"
+
+
+def _fmt(value: Fraction | float | None) -> str:
+    return "none" if value is None else f"{float(value):.6g}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Records:
+    """What the theorem stage records: conditions, constants, matrices, the guarantee."""
+
+    conditions: tuple[Condition, ...]
+    constants: tuple[Quantity, ...]
+    matrices: dict
+    guarantee: str | None = None
+    notes: tuple[str, ...] = ()
+
+
+def theorem_records(s, final: Final) -> Records:
+    """The records of the cbar fixed point's result, in the certificate's order."""
+    bounds, outcome = final.bounds, final.outcome
+    boxed = None
+    if bounds.on_z is not None and outcome.delta is not None:
+        q, boxed = box_comparison(s, final)
+        bounds = dataclasses.replace(bounds, delta=q)
+    constants = list(bounds.all()) + _region_constants(outcome, final.cbar)
+    conditions = [separation_condition(bounds)]
+    for q in bounds.all():
+        if q.name == "delta" and outcome.beta_cap is not None:
+            conditions.append(_delta_condition(q, outcome, boxed))
+        elif q.name != "issf_separation":
+            conditions.append(bound_condition(q))
+    if outcome.beta_cap is not None and outcome.beta.feasible:
+        conditions.append(_cap_condition(outcome))
+    function = outcome.function
+    conditions += function.conditions()
+    conditions.append(_beta_condition(bounds, outcome))
+    guarantee, notes = None, ()
+    if outcome.beta.feasible and outcome.mu is not None and outcome.c is not None:
+        conditions += _conclusion(s, bounds, final)
+        guarantee = explain.guarantee_sentence(outcome.c)
+        notes = explain.certificate_notes(s.problem, s.model.undercut, outcome.c)
+    constants += _constants(s, outcome, bounds)
+    return Records(tuple(conditions), tuple(constants), function.matrices(), guarantee, notes)
+
+
+def _region_constants(outcome: Outcome, cbar: float) -> list[Quantity]:
+    out = []
+    if outcome.beta_cap is not None:
+        out.append(
+            Quantity(
+                "beta_cap",
+                float(outcome.beta_cap),
+                "symbolic",
+                "the level of {z'Pz <= beta_cap} over which delta was bounded (d depends on "
+                "z); beta <= beta_cap is required",
+                exact=exact.fraction_text(outcome.beta_cap),
+            )
+        )
+    out.append(
+        Quantity(
+            "cbar",
+            cbar,
+            "symbolic",
+            "the region Y_cbar = {y in Y : h(y) >= -cbar} over which every bound was taken",
+            exact=exact.fraction_text(exact.to_fraction(float(cbar))),
+        )
+    )
+    return out
+
+
+def exact_of(q: Quantity) -> Fraction | float | None:
+    """A quantity's value as its exact twin when it has one (the record keeps both)."""
+    return Fraction(q.exact) if q.exact is not None and q.value is not None else q.value
+
+
+def separation_condition(bounds: Bounds) -> Condition:
+    """eq. (issf-rom) strictly on Y_c: inf max(||L_g h||^2, -b) > 0."""
+    q = bounds.separation
+    ok = bounds.separated
+    return Condition(
+        "issf",
+        "the ISSf condition a . kappa > b holds strictly on Y_c",
+        "eq. (issf-rom)",
+        ok,
+        q.label,
+        value=exact_of(q),
+        margin=exact_of(q),
+        detail=(
+            f"inf over Y_c (cbar = {bounds.cbar:.4g}) of max(||L_g h||^2, -b) = "
+            f"{_fmt(q.value)} > 0, and phi(u) > max(0, u) for the smooth filter kind"
+            if ok
+            else f"Y_c meets {{a = 0, b >= 0}} (inf max(||L_g h||^2, -b) = {_fmt(q.value)}): "
+            "the condition cannot hold there (an obstacle centre or a low saddle)"
+        ),
+    )
+
+
+def bound_condition(q: Quantity) -> Condition:
+    """One sound bound (delta, A0, A1, A2) as a condition: it exists, and how."""
+    ok = q.value is not None
+    return Condition(
+        f"bound_{q.name}",
+        f"{q.name}: {q.how}",
+        "certification doc, section 4",
+        ok,
+        q.label,
+        value=exact_of(q),
+        detail=(
+            f"sound bound {q.value:.6g}, sampled {q.lower:.6g}, ratio {q.ratio:.4g}"
+            if ok and q.label == "interval" and q.lower is not None and q.ratio is not None
+            else ((q.how if q.label == "symbolic" else f"{q.value:.6g}") if ok else "not bounded")
+        ),
+    )
+
+
+def _delta_condition(q: Quantity, outcome: Outcome, boxed: float | None) -> Condition:
+    """bound_delta when d depends on z: the set, the method, both values and the box bound."""
+    ok = q.value is not None and q.label == "interval"
+    cap = outcome.beta_cap
+    exact_record = {"beta_cap": exact.fraction_text(cap)}
+    if ok:
+        exact_record["delta"] = q.exact or ""
+    if boxed is not None:
+        exact_record["box_bound"] = exact.fraction_text(exact.to_fraction(float(boxed)))
+    detail = (
+        f"sound bound {q.value:.6g}, sampled {_fmt(q.lower)}, ratio "
+        f"{'none' if q.ratio is None else f'{q.ratio:.4g}'}, over Y_c x {{z'Pz <= beta_cap = "
+        f"{float(cap):.6g}}} ({DELTA_METHOD})"
+        + ("" if boxed is None else f"; the bounding box of the ellipsoid would give {boxed:.6g}")
+        if ok
+        else f"not bounded over Y_c x {{z'Pz <= beta_cap = {float(cap):.6g}}}: {q.how}"
+    )
+    return Condition(
+        "bound_delta",
+        "delta >= sup ||d|| over Y_c x {z'Pz <= beta_cap} (d depends on z)",
+        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        ok,
+        q.label,
+        value=exact_of(q),
+        detail=detail,
+        exact=exact_record,
+    )
+
+
+def _cap_condition(outcome: Outcome) -> Condition:
+    beta, cap = outcome.beta.beta, outcome.beta_cap
+    return Condition(
+        "beta_within_cap",
+        "beta <= beta_cap: Omega_beta lies in Y_c x {z'Pz <= beta_cap}, where delta was bounded",
+        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        beta <= cap,
+        "symbolic",
+        value=beta,
+        margin=cap - beta,
+        detail=f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact rationals)",
+        exact={"beta": exact.fraction_text(beta), "beta_cap": exact.fraction_text(cap)},
+    )
+
+
+def _beta_condition(bounds: Bounds, outcome: Outcome) -> Condition:
+    """Definition 1's fixed point beta > iota / lambda."""
+    check, beta = outcome.check, outcome.beta
+    label = weakest([q.label for q in bounds.all()] + ["sdp+check"])
+    return Condition(
+        "beta_fixed_point",
+        "beta > iota / lambda (Definition 1), iota = gamma wbar(beta)^2",
+        "Definition 1",
+        beta.feasible,
+        label,
+        value=beta.beta,
+        margin=None if not beta.feasible else beta.beta - outcome.iota / check.decay,
+        detail=beta.reason
+        or (
+            f"beta = {float(beta.beta):.6g} > iota/lambda = "
+            f"{float(outcome.iota / check.decay):.6g} (small-gain factor "
+            f"{beta.small_gain:.3g} < 1)"
+        ),
+    )
+
+
+def _conclusion(s, bounds: Bounds, final: Final) -> list[Condition]:
+    """The gain condition, the region's closure, the start in W and Omega_beta in D."""
+    outcome = final.outcome
+    check = outcome.check
+    safety = s.problem.safety
+    alpha, eps = exact.to_fraction(safety.alpha), exact.to_fraction(safety.epsilon)
+    label = weakest([q.label for q in bounds.all()] + ["sdp+check"])
+    out = [
+        gain_condition(check.rho, check.decay, alpha, eps, outcome.mu, "symbolic"),
+        region_closure(outcome.c, final.cbar, final.closed, final.cap, label),
+    ]
+    out += start_condition(s, outcome.v0, outcome.beta.beta, outcome.c, outcome.mu)
+    out += _domain_conditions(s.dynamics, outcome)
+    return out
+
+
+def gain_condition(rho, decay, alpha, eps, mu, label: str) -> Condition:
+    """eq. (gain-conditions): lambda >= alpha + eps mu / (4 rho), in exact rationals."""
+    gain = thm.gain_condition_margin(rho, decay, alpha, eps, mu)
+    return Condition(
+        "gain_condition",
+        "lambda >= alpha + eps mu / (4 rho)",
+        "eq. (gain-conditions)",
+        gain >= 0,
+        label,
+        value=decay,
+        margin=gain,
+        detail=(
+            f"lambda = {float(decay):.6g}, alpha = {float(alpha):.6g}, eps = "
+            f"{float(eps):.6g}, mu = {float(mu):.6g}, rho = {float(rho):.6g}"
+        ),
+    )
+
+
+def region_closure(c: Fraction, cbar: float, closed: bool, cap: float, label: str) -> Condition:
+    """c <= cbar: the bounds were taken over a region that holds the inflated safe set."""
+    return Condition(
+        "region_closure",
+        "the inflation c is no larger than the cbar of the region Y_cbar the bounds used",
+        "certification doc, section 2",
+        closed,
+        label,
+        value=c,
+        margin=exact.to_fraction(float(cbar)) - c,
+        detail=(
+            f"c = {float(c):.6g} <= cbar = {cbar:.6g}"
+            if closed
+            else f"no candidate region closes: the closest miss is cbar = {cbar:.6g}, where "
+            f"the bounds give c = {float(c):.6g} > cbar (largest cbar clear of the "
+            f"obstacle centres: {cap:.4g}); a smaller c needs a faster tracking loop "
+            "(larger lambda, smaller gamma), a slower-varying filter (smaller "
+            "||J_kappa||), a smaller epsilon or a smaller discrepancy delta"
+        ),
+    )
+
+
+def _domain_conditions(dynamics, outcome: Outcome) -> list[Condition]:
+    """Omega_beta in D (exact: beta (P^-1)_ii <= bound_i^2), and wbar inside the w box."""
+    out = [_omega_in_domain(dynamics, outcome)]
+    box = w_box(dynamics)
+    if box is not None and outcome.wbar is not None:
+        out.append(
+            Condition(
+                "w_in_box",
+                "||w|| <= wbar stays inside the box |w_i| <= w_bound of the sector bound",
+                "mean value theorem on D x W (certification doc, section 3)",
+                outcome.wbar <= box,
+                "interval",
+                value=outcome.wbar,
+                margin=box - outcome.wbar,
+                detail=f"wbar = {float(outcome.wbar):.6g}, w_bound = {float(box):.6g}",
+            )
+        )
+    return out
+
+
+def _omega_in_domain(dynamics, outcome: Outcome) -> Condition:
+    if all(b is None for b in dynamics.bounds):
+        return Condition(
+            "omega_in_domain",
+            "Omega_beta lies in the domain D",
+            "Definition 1",
+            True,
+            "symbolic",
+            detail="no coordinate bounds declared: D is the whole error space "
+            "(the error dynamics are exactly linear everywhere)",
+        )
+    ok, worst = _reach(dynamics, outcome)
+    return Condition(
+        "omega_in_domain",
+        "{z'Pz <= beta} lies inside the declared coordinate bounds",
+        "Definition 1 (Omega_beta in D)",
+        ok,
+        "symbolic",
+        value=None if worst is None else worst[1],
+        detail=""
+        if worst is None
+        else (
+            f"largest beta (P^-1)_ii / bound_i^2 = {float(explain.round_up(worst[1])):.6g} "
+            f"(coordinate {worst[0]}; at most 1 means inside)"
+        ),
+    )
+
+
+def _reach(dynamics, outcome: Outcome) -> tuple[bool, tuple[str, Fraction] | None]:
+    """Whether beta (P^-1)_ii <= bound_i^2 for every bounded coordinate (exact rational
+    elimination, up to 8 coordinates), and the worst ratio."""
+    P = sp.Matrix(
+        [[sp.Rational(v.numerator, v.denominator) for v in row] for row in outcome.check.P]
+    )
+    Pinv_diag = [sp.Rational(P.inv()[i, i]) for i in range(P.shape[0])] if P.shape[0] <= 8 else None
+    beta = sp.Rational(outcome.beta.beta.numerator, outcome.beta.beta.denominator)
+    worst, ok = None, True
+    for i, (name, bound) in enumerate(zip(dynamics.names, dynamics.bounds, strict=True)):
+        if bound is None:
+            continue
+        if Pinv_diag is None:
+            return False, worst
+        ratio = exact.to_fraction(sp.Rational(beta * Pinv_diag[i] / sp.Rational(bound) ** 2))
+        ok = ok and ratio <= 1
+        if worst is None or ratio > worst[1]:
+            worst = (name, ratio)
+    return ok, worst
+
+
+def _constants(s, outcome: Outcome, bounds: Bounds) -> list[Quantity]:
+    """rho, lambda, gamma, alpha, epsilon, sigma, wbar, iota, beta, mu, c, alpha_max."""
+    check, safety = outcome.check, s.problem.safety
+    out: list[Quantity] = []
+
+    def q(name: str, value: Fraction | None, label: str, how: str) -> None:
+        if value is not None:
+            out.append(Quantity(name, float(value), label, how, exact=exact.fraction_text(value)))
+
+    q("rho", check.rho, "symbolic", "normalised to 1 (only mu/rho matters)")
+    q("lambda", check.decay, "sdp+check", "decay rate of V, checked exactly")
+    q("gamma", check.gamma, "sdp+check", "gain of w in the decay LMI, checked exactly")
+    q("alpha", exact.to_fraction(safety.alpha), "symbolic", "declared")
+    q("epsilon", exact.to_fraction(safety.epsilon), "symbolic", "declared")
+    if safety.sigma is not None:
+        q("sigma", exact.to_fraction(safety.sigma), "symbolic", "declared")
+    label = weakest([b.label for b in bounds.all()])
+    q("wbar", outcome.wbar, label, "sound bound of sup ||w|| over Omega_beta and Y_c")
+    q("iota", outcome.iota, label, "gamma * wbar^2")
+    q("beta", outcome.beta.beta, label, _beta_rule(outcome))
+    declared = s.problem.certificate.mu is not None
+    q(
+        "mu",
+        outcome.mu,
+        "symbolic",
+        "declared" if declared else "mu_max = 4 rho (lambda - alpha) / eps",
+    )
+    q("c", outcome.c, label, "(sigma delta^2/4 + iota/mu) / alpha")
+    if outcome.mu:
+        top = thm.alpha_max(check.rho, check.decay, outcome.mu, exact.to_fraction(safety.epsilon))
+        q(
+            "alpha_max",
+            top,
+            "symbolic",
+            "largest alpha for this V and mu: lambda - eps mu / (4 rho)",
+        )
+    return out
+
+
+def _beta_rule(outcome: Outcome) -> str:
+    if outcome.beta_cap is not None:
+        return (
+            f"the chosen level of Omega_beta, at most beta_cap = {float(outcome.beta_cap):.6g} "
+            "(d depends on z, and delta was bounded over {z'Pz <= beta_cap}); beta_cap is "
+            "the largest level inside the declared coordinate bounds when that closes, else "
+            f"{CAP_FACTOR} x the smallest level the fixed point and the start accept (raised "
+            "until one closes); the fixed point then takes the smallest admissible beta, or "
+            "beta_cap itself when wbar does not grow with beta"
+        )
+    if outcome.wbar is not None and outcome.iota is not None and outcome.iota == 0:
+        return (
+            "the chosen level of Omega_beta: iota = 0, so the largest beta that keeps "
+            "Omega_beta inside the declared coordinate bounds (or that contains the start)"
+        )
+    return (
+        "the chosen level of Omega_beta: the smallest admissible, 1.05 x the fixed point "
+        "sqrt(beta) = sqrt(gamma) u0 / (sqrt(lambda) - sqrt(gamma) u1), raised to contain "
+        "the start; when wbar does not grow with beta, the largest inside the coordinate "
+        "bounds (a larger Omega_beta at no cost in c)"
+    )
