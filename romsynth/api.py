@@ -293,7 +293,7 @@ def _write_folder(run: CertifyRun, out: Path, problem_file: str, stages: _Writin
             if not ok:
                 raise CodeMismatch(
                     "the emitted code does not compute what was certified "
-                    f"({certificate.code.get('reason', '')}); nothing was written"
+                    f"({certificate.code.reason if certificate.code else ''}); nothing was written"
                 )
         if stages.report:
             report_stage("writing the report")

@@ -9,6 +9,7 @@ stronger than the one proved).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy as sp
@@ -21,6 +22,7 @@ __all__ = [
     "guarantee_sentence",
     "obstacle_scales",
     "certificate_notes",
+    "Words",
 ]
 
 #: The scope of Theorem 2's conclusion, as every certified certificate states it.
@@ -109,3 +111,428 @@ def certificate_notes(problem, undercut: Fraction | float, c: Fraction) -> tuple
             f"{_shown_up(undercut, 4)}"
         )
     return tuple(notes)
+
+
+# ------------------------------------------------------------------ the conditions' words
+@dataclass(frozen=True)
+class Words:
+    """What a condition says (``title``), the paper's equation it is, and the numbers behind
+    its verdict in plain words (``detail``): the only prose of a condition."""
+
+    title: str
+    equation: str
+    detail: str = ""
+
+
+def _g(value) -> str:
+    return "none" if value is None else f"{float(value):.6g}"
+
+
+def separation(holds: bool, cbar: float, value) -> Words:
+    """eq. (issf-rom) strictly on Y_c: inf max(||L_g h||^2, -b) > 0."""
+    detail = (
+        f"inf over Y_c (cbar = {cbar:.4g}) of max(||L_g h||^2, -b) = {_g(value)} > 0, and "
+        "phi(u) > max(0, u) for the smooth filter kind"
+        if holds
+        else f"Y_c meets {{a = 0, b >= 0}} (inf max(||L_g h||^2, -b) = {_g(value)}): the "
+        "condition cannot hold there (an obstacle centre or a low saddle)"
+    )
+    return Words("the ISSf condition a . kappa > b holds strictly on Y_c", "eq. (issf-rom)", detail)
+
+
+def bound(name: str, how: str, label: str, value, lower, ratio) -> Words:
+    """One sound bound (delta, A0, A1, A2): it exists, how, and how tight."""
+    if value is not None and label == "interval" and lower is not None and ratio is not None:
+        detail = f"sound bound {value:.6g}, sampled {lower:.6g}, ratio {ratio:.4g}"
+    elif value is not None:
+        detail = how if label == "symbolic" else f"{value:.6g}"
+    else:
+        detail = "not bounded"
+    return Words(f"{name}: {how}", "certification doc, section 4", detail)
+
+
+def delta_on_ellipsoid(holds: bool, value, lower, ratio, cap, method: str, boxed, how) -> Words:
+    """bound_delta when d depends on z: the set, the method, both values and the box bound."""
+    where = f"over Y_c x {{z'Pz <= beta_cap = {float(cap):.6g}}}"
+    if holds:
+        shown_ratio = "none" if ratio is None else f"{ratio:.4g}"
+        detail = (
+            f"sound bound {value:.6g}, sampled {_g(lower)}, ratio {shown_ratio}, {where} ({method})"
+        )
+        if boxed is not None:
+            detail += f"; the bounding box of the ellipsoid would give {boxed:.6g}"
+    else:
+        detail = f"not bounded {where}: {how}"
+    return Words(
+        "delta >= sup ||d|| over Y_c x {z'Pz <= beta_cap} (d depends on z)",
+        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        detail,
+    )
+
+
+def beta_within_cap(beta, cap) -> Words:
+    return Words(
+        "beta <= beta_cap: Omega_beta lies in Y_c x {z'Pz <= beta_cap}, where delta was bounded",
+        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact rationals)",
+    )
+
+
+def beta_fixed_point(reason: str, beta, iota_over_lambda, small_gain) -> Words:
+    """Definition 1's fixed point beta > iota / lambda (the reason when it has none)."""
+    detail = reason or (
+        f"beta = {float(beta):.6g} > iota/lambda = {float(iota_over_lambda):.6g} (small-gain "
+        f"factor {small_gain:.3g} < 1)"
+    )
+    return Words(
+        "beta > iota / lambda (Definition 1), iota = gamma wbar(beta)^2", "Definition 1", detail
+    )
+
+
+def gain_condition(decay, alpha, eps, mu, rho) -> Words:
+    return Words(
+        "lambda >= alpha + eps mu / (4 rho)",
+        "eq. (gain-conditions)",
+        f"lambda = {float(decay):.6g}, alpha = {float(alpha):.6g}, eps = {float(eps):.6g}, "
+        f"mu = {float(mu):.6g}, rho = {float(rho):.6g}",
+    )
+
+
+def region_closure(closed: bool, c, cbar: float, cap: float) -> Words:
+    """c <= cbar, or the closest miss with what would change it."""
+    detail = (
+        f"c = {float(c):.6g} <= cbar = {cbar:.6g}"
+        if closed
+        else f"no candidate region closes: the closest miss is cbar = {cbar:.6g}, where the "
+        f"bounds give c = {float(c):.6g} > cbar (largest cbar clear of the obstacle centres: "
+        f"{cap:.4g}); a smaller c needs a faster tracking loop (larger lambda, smaller gamma), "
+        "a slower-varying filter (smaller ||J_kappa||), a smaller epsilon or a smaller "
+        "discrepancy delta"
+    )
+    return Words(
+        "the inflation c is no larger than the cbar of the region Y_cbar the bounds used",
+        "certification doc, section 2",
+        detail,
+    )
+
+
+def omega_in_whole_space() -> Words:
+    return Words(
+        "Omega_beta lies in the domain D",
+        "Definition 1",
+        "no coordinate bounds declared: D is the whole error space (the error dynamics are "
+        "exactly linear everywhere)",
+    )
+
+
+def omega_in_domain(worst: tuple[str, Fraction] | None) -> Words:
+    detail = (
+        ""
+        if worst is None
+        else f"largest beta (P^-1)_ii / bound_i^2 = {float(round_up(worst[1])):.6g} (coordinate "
+        f"{worst[0]}; at most 1 means inside)"
+    )
+    return Words(
+        "{z'Pz <= beta} lies inside the declared coordinate bounds",
+        "Definition 1 (Omega_beta in D)",
+        detail,
+    )
+
+
+def w_in_box(wbar, box) -> Words:
+    return Words(
+        "||w|| <= wbar stays inside the box |w_i| <= w_bound of the sector bound",
+        "mean value theorem on D x W (certification doc, section 3)",
+        f"wbar = {float(wbar):.6g}, w_bound = {float(box):.6g}",
+    )
+
+
+def beta_rule(beta_cap, cap_factor: int, iota_zero: bool) -> str:
+    """How the level beta of Omega_beta was chosen (the constant's provenance)."""
+    if beta_cap is not None:
+        return (
+            f"the chosen level of Omega_beta, at most beta_cap = {float(beta_cap):.6g} "
+            "(d depends on z, and delta was bounded over {z'Pz <= beta_cap}); beta_cap is "
+            "the largest level inside the declared coordinate bounds when that closes, else "
+            f"{cap_factor} x the smallest level the fixed point and the start accept (raised "
+            "until one closes); the fixed point then takes the smallest admissible beta, or "
+            "beta_cap itself when wbar does not grow with beta"
+        )
+    if iota_zero:
+        return (
+            "the chosen level of Omega_beta: iota = 0, so the largest beta that keeps "
+            "Omega_beta inside the declared coordinate bounds (or that contains the start)"
+        )
+    return (
+        "the chosen level of Omega_beta: the smallest admissible, 1.05 x the fixed point "
+        "sqrt(beta) = sqrt(gamma) u0 / (sqrt(lambda) - sqrt(gamma) u1), raised to contain "
+        "the start; when wbar does not grow with beta, the largest inside the coordinate "
+        "bounds (a larger Omega_beta at no cost in c)"
+    )
+
+
+# the start (Theorem 2: x0 in W and in Omega_beta)
+_START = "the start x0 lies in W = {B + c >= 0} and Omega_beta"
+
+
+def start_box() -> Words:
+    return Words(
+        "the start box lies in W", "Theorem 2", "start boxes are not supported by this version"
+    )
+
+
+def start_not_enclosed() -> Words:
+    return Words("the start lies in W", "Theorem 2", "h(y0) or V(x0) could not be enclosed")
+
+
+def start_in_w(ok: bool, inside_y: bool, y0, h_low, v0, beta, b_plus_c) -> Words:
+    """B(x0) + c >= inf h(pi(x0)) - sup V(x0) / mu + c, and V(x0) <= beta."""
+    detail = (
+        f"h(pi(x0)) >= {float(h_low):.6g}, V(x0) <= {float(v0):.6g} (beta = {float(beta):.6g}), "
+        f"B(x0) + c >= {float(b_plus_c):.6g}"
+    )
+    if not inside_y:
+        detail = f"pi(x0) = {y0} lies outside the workspace Y; " + detail
+    elif not ok:
+        detail = (
+            "the start lies outside W: "
+            + detail
+            + "; move the start, or start on the reduced-order surface (psi(x0) = kappa(pi(x0)))"
+        )
+    return Words(_START, "Theorem 2", detail)
+
+
+def start_in_obstacle(h_up, c, y0, undefined_filter: str) -> Words:
+    """The start is provably outside W whatever V(x0): h(pi(x0)) + c < 0."""
+    return Words(
+        _START,
+        "Theorem 2",
+        f"the start lies outside W: h(pi(x0)) <= {float(h_up):.6g} and c = {float(c):.6g}, so "
+        f"B(x0) + c <= h(pi(x0)) + c = {float(h_up) + float(c):.6g} < 0 whatever V(x0) is "
+        f"(pi(x0) = {y0}){undefined_filter}; move the start out of the obstacle",
+    )
+
+
+def filter_undefined_at(b0: str) -> str:
+    return (
+        f"; there L_g h = 0 and b = {b0} >= 0: no input meets the ISSf condition and the "
+        "filter is undefined"
+    )
+
+
+# the shared stages
+def interface_synthesis(reason: str) -> Words:
+    return Words("the requested interface synthesis applies", "Definition 1 (interface k)", reason)
+
+
+def route_available(declared: str, available: bool, names: tuple[str, ...]) -> Words:
+    listed = ", ".join(names[:-1]) + f" or {names[-1]}"
+    detail = (
+        "" if available else (f"route '{declared}' is not implemented yet; use route: {listed}")
+    )
+    return Words(
+        f"certificate route '{declared}' is available", "certification doc, section 3", detail
+    )
+
+
+def smooth_filter(kind: str, smooth: bool) -> Words:
+    detail = (
+        f"{kind} filter"
+        if smooth
+        else "the QP filter is only Lipschitz: V built from it is not C^1 and r_ff is "
+        "discontinuous; choose softplus, gaussian, sontag or half_sontag"
+    )
+    return Words(
+        "the ROM filter kappa is C^1 (so V is C^1, Definition 1)",
+        "Definition 1; certification doc, section 2",
+        detail,
+    )
+
+
+def sigma_allowed(d_zero: bool) -> Words:
+    detail = (
+        "d = 0 proved symbolically"
+        if d_zero
+        else "sigma is omitted but d is not proved zero: declare safety.sigma"
+    )
+    return Words(
+        "sigma may be omitted only when d = 0 is proved", "eq. (issf-rom), Theorem 2", detail
+    )
+
+
+# the routes' stages
+def error_dynamics_refused(form: str, route: str, reason: str) -> Words:
+    return Words(form, f"certification doc, section 3 ({route} route)", reason)
+
+
+def error_dynamics(form: str, names, w_kind: str, phi_text: str | None) -> Words:
+    detail = f"z = ({', '.join(names)}), w = {w_kind}"
+    if phi_text is not None:
+        shown_phi = phi_text if len(phi_text) <= 400 else phi_text[:400] + " ... (truncated)"
+        detail += f", phi = {shown_phi}"
+    return Words(form + " and psi(x) - r = C z", "certification doc, section 3", detail)
+
+
+def decay_above_alpha(top: float, alpha: float, eig: float) -> Words:
+    """The fastest certifiable decay does not exceed alpha (the failure's words)."""
+    if eig >= 0:
+        detail = (
+            f"the tracking loop is not stable: max Re eig(A) = {eig:.6g} >= 0, so no "
+            "simulation function of this form exists; fix the interface gains"
+        )
+    else:
+        detail = (
+            f"the fastest certifiable decay -2 max Re eig(A) = {top:.6g} does not exceed "
+            f"alpha = {alpha:.6g}: the gain condition lambda >= alpha + eps mu/(4 rho) cannot "
+            "hold; lower alpha or speed up the tracking loop"
+        )
+    return Words(
+        "the tracking loop decays faster than alpha (lambda in (alpha, -2 max Re eig A))",
+        "eq. (gain-conditions)",
+        detail + " (floating-point eigenvalues of the exact A)",
+    )
+
+
+def sector_norm(L, how: str, sound_L: bool, w_bound, L_w, how_w: str) -> Words:
+    """||phi|| <= L ||z|| (+ L_w ||w||) on the domain (the S-procedure's sector)."""
+    statement = "||phi(z)|| <= L ||z|| on the domain D = {|z_i| <= bound_i}"
+    detail = f"L = {L:.6g} ({how})" if sound_L else f"L {how}"
+    if how_w is not None:  # phi depends on w: the joint sector
+        statement = (
+            "||phi(z, w)|| <= L ||z|| + L_w ||w|| on D x {|w_i| <= w_bound} "
+            f"(w_bound = {float(w_bound):.6g})"
+        )
+        detail += f"; L_w = {L_w:.6g} ({how_w})"
+    return Words(statement, "certification doc, section 3 (S-procedure)", detail)
+
+
+def sector_rows(count: int, largest: float, loosest: float | None, missing) -> Words:
+    """|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k|: every entry a sound bound."""
+    if missing:
+        detail = f"entries not bounded: {', '.join(map(str, missing[:5]))}"
+    else:
+        detail = f"{count} entries bounded, largest {largest:.6g}"
+        if loosest is not None:
+            detail += f"; loosest upper/sampled ratio {loosest:.3g}"
+    return Words(
+        "|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on the domain (every entry a sound "
+        "bound of |d phi_i / d(z, w)_j|)",
+        "certification doc, section 3 (S-procedure, one multiplier per row)",
+        detail,
+    )
+
+
+def no_checked_answer(samples: int, why: str) -> Words:
+    return Words(
+        "the decay LMI holds (Vdot <= -lambda V + gamma ||w||^2)",
+        "eq. (lyap2)",
+        f"no solver answer at any of {samples} decay rates passed the exact check{why}",
+    )
+
+
+def sector_too_large(lam: float, scale: float | None, L: float, L_w, rows: bool) -> str:
+    """The clashing numbers of a failed sector LMI (``scale``: the largest fraction of the
+    sound bounds that passes; None: not even a vanishing one)."""
+    if scale is None:
+        return f"; even a vanishing sector bound fails at lambda = {lam:.4g}"
+    if rows:
+        return (
+            f"; at lambda = {lam:.4g} the row-wise sector LMI passes only with every bound "
+            f"L_ij scaled by {scale:.3g} (the largest, {L:.4g}, would have to be "
+            f"{scale * L:.4g}): shrink the domain D (and the disturbance box), or speed up "
+            "the tracking loop"
+        )
+    limit = f"L <= {scale * L:.4g}" + ("" if L_w is None else f", L_w <= {scale * L_w:.4g}")
+    return (
+        f"; at lambda = {lam:.4g} the sector LMI passes only up to {limit}, while the sound "
+        f"bound is L = {L:.4g}"
+        + ("" if L_w is None else f", L_w = {L_w:.4g}")
+        + f" ({1 / scale:.3g} times too large): shrink the domain D (and the disturbance box), "
+        "or speed up the tracking loop"
+    )
+
+
+# eqs. (lyap1)-(lyap2) of a simulation function
+def decay_lmi(form: str, solver: str, margin) -> Words:
+    """The decay LMI that was checked exactly (``form``: plain, sector, row-wise, joint)."""
+    return Words(
+        form,
+        "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2",
+        f"answered by {solver}; exact check: <= -{float(margin):.3g} I",
+    )
+
+
+def lmi_lyap1(margin) -> Words:
+    return Words(
+        "P - rho C'C >= 0 (V >= rho ||psi - kappa||^2)",
+        "eq. (lyap1)",
+        f"exact check: >= {float(margin):.3g} I",
+    )
+
+
+def sos_decay(degree: int, answered: str, methods: str, margin) -> Words:
+    return Words(
+        "-dV/dz (f(z) + E w) - lambda V + gamma ||w||^2 - sum_i s_i (b_i^2 - z_i^2) is SOS in "
+        f"(z, w), every s_i SOS (V of degree {degree})",
+        "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2 on D",
+        f"{answered}; exact Gram checks ({methods}), lambda_min >= {float(margin):.3g}",
+    )
+
+
+def sos_lyap1(method: str, margin) -> Words:
+    return Words(
+        "V - z'P z is SOS and P - rho C'C >= 0 (V >= rho ||psi - kappa||^2)",
+        "eq. (lyap1)",
+        f"exact Gram check of V - z'Pz ({method}); P - rho C'C >= {float(margin):.3g} I",
+    )
+
+
+# the empirical route (the paper's Remark)
+def black_box_missing() -> Words:
+    return Words(
+        "the black-box interface is given on the command line",
+        "Definition 1",
+        "pass --interface module:function",
+    )
+
+
+def empirical_coordinates_missing() -> Words:
+    return Words(
+        "the empirical route needs bounded error coordinates",
+        "certification doc, section 3",
+        "declare certificate.error_coordinates with bounds",
+    )
+
+
+def empirical_output_not_linear() -> Words:
+    return Words(
+        "psi(x) - r = C z",
+        "eq. (lyap1)",
+        "psi - r is not a linear function of the error coordinates",
+    )
+
+
+def empirical_lyap1() -> Words:
+    return Words(
+        "P - rho C'C >= 0 with P = I, rho = 1",
+        "eq. (lyap1)",
+        "C selects tracking-error coordinates",
+    )
+
+
+def fitted_decay(runs: int, samples: int, horizon: float, lam, iota, decay, confidence) -> Words:
+    return Words(
+        "Vdot <= -lambda V + iota along the simulated runs (V = ||z||^2)",
+        "eq. (lyap2)",
+        f"{runs} runs, {samples} samples, {horizon:g} s each: lambda = {float(lam):.6g} with "
+        f"iota = {float(iota):.3g}; the decay estimate (iota ~ 0) is {decay:.6g}, 90% "
+        f"bootstrap interval [{confidence[0]:.6g}, {confidence[1]:.6g}]",
+    )
+
+
+def fitted_beta(beta, iota_over_lambda) -> Words:
+    return Words(
+        "beta > iota / lambda",
+        "Definition 1",
+        f"beta = {float(beta):.6g}, iota/lambda = {float(iota_over_lambda):.6g}",
+    )

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import stat
 import types
 import typing
@@ -37,20 +36,35 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (
-    AfterValidator,
     BaseModel,
-    ConfigDict,
-    Discriminator,
     Field,
-    Tag,
     ValidationError,
-    WithJsonSchema,
     field_validator,
-    model_validator,
 )
 
 from romsynth.certificate.constants import NAMES
 from romsynth.certificate.records import SCHEMA_VERSION, Certificate, Condition, Quantity
+from romsynth.certificate.subrecords import (
+    LABEL,
+    MAX_DIGITS,
+    OR_EMPTY_TAGS,
+    CodeRecord,
+    DisturbanceRecord,
+    ErrorCoordinate,
+    InterfaceRecord,
+    Matrices,
+    NotProduced,
+    Rational,
+    RationalList,
+    Sha256,
+    StrictModel,
+    SweepEntry,
+    ValidationRecord,
+    advisory_field,
+    optional_field,
+    or_empty,
+    shown,
+)
 from romsynth.core.errors import ProblemError
 
 __all__ = [
@@ -68,119 +82,25 @@ __all__ = [
 
 READABLE_VERSIONS = (SCHEMA_VERSION,)
 MAX_BYTES = 20 * 1024 * 1024
-MAX_DIGITS = 1200
 MAX_ERRORS = 5
-RATIONAL_PATTERN = r"^-?[0-9]+(/[0-9]+)?$"
-_RATIONAL = re.compile(r"-?([0-9]+)(?:/([0-9]+))?")
-_SHA256 = r"^[0-9a-f]{64}$"
-
-LABEL = Literal["symbolic", "sdp+check", "interval", "empirical", "sampled"]
 STATUS = Literal["certified", "empirical", "not_certified", "refuted"]
 ROUTE = Literal["lmi", "local", "sos", "empirical"]  # as romsynth.routes.catalog.ROUTES
 #: A constant's name: one of the registry (romsynth.certificate.constants).
 CONSTANT_NAME = Literal[NAMES]  # type: ignore[valid-type]
 
 
-# ------------------------------------------------------------------------------- types
-def _rational(text: str) -> str:
-    if len(text) > 2 * MAX_DIGITS + 2:
-        raise ValueError(
-            f"expected an exact rational 'p' or 'p/q' of at most {MAX_DIGITS} digits each, "
-            f"got a string of {len(text)} characters"
-        )
-    match = _RATIONAL.fullmatch(text)
-    if match is None:
-        raise ValueError(
-            "expected an exact rational 'p' or 'p/q' (decimal integers, optional leading '-', "
-            f"no spaces or exponent), got {_show(text)}"
-        )
-    numerator, denominator = match.group(1), match.group(2)
-    if len(numerator) > MAX_DIGITS or (denominator is not None and len(denominator) > MAX_DIGITS):
-        raise ValueError(f"an exact rational has at most {MAX_DIGITS} digits in p and in q")
-    if denominator is not None and not denominator.strip("0"):
-        raise ValueError(f"an exact rational's denominator must not be zero, got {_show(text)}")
-    return text
-
-
-def _rational_list(text: str) -> str:
-    for part in text.split(", "):
-        _rational(part)
-    return text
-
-
-Rational = Annotated[
-    str,
-    AfterValidator(_rational),
-    WithJsonSchema(
-        {
-            "type": "string",
-            "pattern": RATIONAL_PATTERN,
-            "maxLength": 2 * MAX_DIGITS + 2,
-            "description": f"an exact rational p or p/q (q != 0, at most {MAX_DIGITS} digits each)",
-        }
-    ),
-]
-RationalList = Annotated[
-    str,
-    AfterValidator(_rational_list),
-    WithJsonSchema(
-        {
-            "type": "string",
-            "pattern": r"^-?[0-9]+(/[0-9]+)?(, -?[0-9]+(/[0-9]+)?)*$",
-            "description": "exact rationals separated by ', '",
-        }
-    ),
-]
-Sha256 = Annotated[str, Field(pattern=_SHA256)]
-Matrix = list[list[float]]
-ExactMatrix = list[list[Rational]]
-Exponents = list[list[Annotated[int, Field(ge=0)]]]
-
-
-def _advisory(reason: str, **kwargs: Any) -> Any:
-    return Field(json_schema_extra={"advisory": reason}, **kwargs)
-
-
-def _drop_default(schema: dict[str, Any]) -> None:
-    schema.pop("default", None)
-
-
-def _optional(**kwargs: Any) -> Any:
-    """A field that may be left out but is never ``null`` (the default is not validated)."""
-    return Field(default=None, json_schema_extra=_drop_default, **kwargs)
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class NotProduced(_Model):
-    """``{}``: the record was not produced (no validation run, no code emitted)."""
-
-
-_TAGS = ("record", "empty")
-
-
-def _or_empty(model: type[BaseModel]) -> Any:
-    """``model`` or the empty object ``{}``."""
-    return Annotated[
-        Union[Annotated[NotProduced, Tag("empty")], Annotated[model, Tag("record")]],  # noqa: UP007
-        Discriminator(lambda v: "empty" if isinstance(v, dict) and not v else "record"),
-    ]
-
-
 # ----------------------------------------------------------------------------- records
-class ConditionExact(_Model):
+class ConditionExact(StrictModel):
     """The exact numbers a condition's check used (every one an exact rational)."""
 
-    value: Rational = _optional(description="the exact twin of the condition's value")
-    margin: Rational = _optional(description="the exact margin (or twin of the margin)")
-    lambda_: Rational = _optional(alias="lambda")
-    gamma: Rational = _optional()
-    rho: Rational = _optional()
-    beta: Rational = _optional()
-    beta_cap: Rational = _optional()
-    delta: Rational = _optional()
+    value: Rational = optional_field(description="the exact twin of the condition's value")
+    margin: Rational = optional_field(description="the exact margin (or twin of the margin)")
+    lambda_: Rational = optional_field(alias="lambda")
+    gamma: Rational = optional_field()
+    rho: Rational = optional_field()
+    beta: Rational = optional_field()
+    beta_cap: Rational = optional_field()
+    delta: Rational = optional_field()
     box_bound: Rational = Field(
         default=None,
         json_schema_extra={
@@ -188,15 +108,15 @@ class ConditionExact(_Model):
             "ellipsoid, never used in a conclusion (the ellipsoid bound is)"
         },
     )
-    tau: Rational = _optional(description="local route: the S-procedure multiplier")
-    L: Rational = _optional(description="local route: the sector bound")
-    L_w: Rational = _optional(description="local route: the sector bound in w")
-    taus: RationalList = _optional(description="local route, sector: rows: one per row")
-    h0_lower: Rational = _optional(description="start_in_W: a lower bound of h(pi(x0))")
-    V0_upper: Rational = _optional(description="start_in_W: an upper bound of V(x0)")
+    tau: Rational = optional_field(description="local route: the S-procedure multiplier")
+    L: Rational = optional_field(description="local route: the sector bound")
+    L_w: Rational = optional_field(description="local route: the sector bound in w")
+    taus: RationalList = optional_field(description="local route, sector: rows: one per row")
+    h0_lower: Rational = optional_field(description="start_in_W: a lower bound of h(pi(x0))")
+    V0_upper: Rational = optional_field(description="start_in_W: an upper bound of V(x0)")
 
 
-class ConditionModel(_Model):
+class ConditionModel(StrictModel):
     """One condition (``romsynth.certificate.records.Condition``)."""
 
     key: str
@@ -210,7 +130,7 @@ class ConditionModel(_Model):
     exact: ConditionExact
 
 
-class QuantityModel(_Model):
+class QuantityModel(StrictModel):
     """One constant (``romsynth.certificate.records.Quantity``)."""
 
     name: CONSTANT_NAME
@@ -218,195 +138,20 @@ class QuantityModel(_Model):
     label: LABEL
     how: str
     exact: Rational | None
-    lower: float | None = _advisory(
+    lower: float | None = advisory_field(
         "a sampled value of the bound (actually attained): evidence of tightness",
         default=...,
     )
-    ratio: float | None = _advisory(
+    ratio: float | None = advisory_field(
         "the sound bound / the sampled value: evidence of tightness", default=...
     )
 
 
-class MatrixRecord(_Model):
-    """A matrix: ``rows`` as doubles and ``exact`` as rationals, the same shape."""
-
-    rows: Matrix
-    exact: ExactMatrix
-
-    @model_validator(mode="after")
-    def _same_shape(self) -> MatrixRecord:
-        if [len(r) for r in self.rows] != [len(r) for r in self.exact]:
-            raise ValueError("rows and exact must have the same shape")
-        return self
-
-
-class PolynomialRecord(_Model):
-    """SOS route: V(z) as exponent lists over z and exact (and double) coefficients."""
-
-    monomials: Exponents
-    exact: list[Rational]
-    rows: list[float]
-
-    @model_validator(mode="after")
-    def _same_length(self) -> PolynomialRecord:
-        if not len(self.monomials) == len(self.exact) == len(self.rows):
-            raise ValueError("monomials, exact and rows must have the same length")
-        return self
-
-
-class GramRecord(_Model):
-    """SOS route: the exact Gram certificate m'Gm of one identity."""
-
-    basis: Exponents
-    exact: ExactMatrix
-    method: Literal["margin", "rounding"]
-    margin: Rational
-
-
-class SosRecord(_Model):
-    lyap1: GramRecord
-    lyap2: GramRecord
-    multipliers: dict[str, GramRecord]
-
-
-class Matrices(_Model):
-    """The matrices: A, E, C (error dynamics), P; L_rows (local, sector: rows); V, sos."""
-
-    A: MatrixRecord = _optional()
-    E: MatrixRecord = _optional()
-    C: MatrixRecord = _optional()
-    P: MatrixRecord = _optional()
-    L_rows: MatrixRecord = _optional(
-        description="local route, sector: rows: one row per phi_i (z columns, then w columns)"
-    )
-    V: PolynomialRecord = _optional()
-    sos: SosRecord = _optional()
-
-
-class ErrorCoordinate(_Model):
-    name: str
-    expr: str
-    bound: str | None
-
-
-class DisturbanceRecord(_Model):
-    kind: Literal["jkd", "rdot", "rdot_and_rff"]
-    components: list[str]
-    vanishes: bool = _optional()
-
-
-class InterfaceRecord(_Model):
-    method: str
-    control: list[str] = _optional()
-    gains: dict[str, list[list[str]]] = _optional()
-    notes: list[str] = _optional()
-
-
-class ViolationRecord(_Model):
-    start: list[float]
-    time: float
-    kind: str
-    value: float
-    bound: float
-    tolerance: float
-
-
-class ValidationRecord(_Model):
-    """Validation by simulation (romsynth.validation.runs.Validation)."""
-
-    runs: int
-    horizon: float
-    worst_h_margin: float | None
-    worst_V_margin: float | None
-    worst_B_margin: float | None
-    violations: list[ViolationRecord]
-    left_workspace: int
-    falsifier_evaluations: int
-    falsifier_worst: float | None
-    seconds: float
-    skipped: str | None
-    notes: list[str]
-
-
-class SweepEntry(_Model):
-    lambda_: float = Field(alias="lambda")
-    gamma: float | None
-    solver: str
-    status: str
-    fallback: str
-    checked: bool
-    c: float | None
-
-
-_CODE_MEASURE = (
-    "the code check's own measurement (evidence on a dense sample, not a proof); the code "
-    "folder is tied to the certificate by code.certificate_digest and code.files"
-)
-
-
-class CodeReference(_Model):
-    digits: int
-    method: str
-    coefficient_gap: float | None
-    derivation_gap: float | None
-    constant_rounding: float | None
-
-
-class MarginVsRounding(_Model):
-    checked: bool
-    reason: str = _optional()
-    holds: bool = _optional()
-    margin_lower_bound: float | None = _optional()
-    margin_sampled: float | None = _optional()
-    rounding_effect_bound: float | None = _optional()
-    label: LABEL = _optional()
-    detail: str = _optional()
-
-
-class CodeRecord(_Model):
-    """The check of the emitted code (romsynth.emit.check.CodeCheck) and its provenance."""
-
-    status: Literal["verified", "unverified", "mismatch"]
-    compiled: bool
-    compiler_command: str = _advisory(
-        "the compiler command line the code check ran (provenance)", default=...
-    )
-    points: int = _advisory(_CODE_MEASURE, default=...)
-    worst_error: dict[str, float] = _advisory(_CODE_MEASURE, default=...)
-    python_worst_error: dict[str, float] = _advisory(_CODE_MEASURE, default=...)
-    numpy_worst_error: dict[str, float] = _advisory(_CODE_MEASURE, default=...)
-    worst_point: dict[str, Annotated[tuple[list[float], int], Field(strict=False)]] = _advisory(
-        _CODE_MEASURE, default=...
-    )
-    scale: dict[str, list[float]] = _advisory(_CODE_MEASURE, default=...)
-    tolerance: float = _advisory(_CODE_MEASURE, default=...)
-    ok: bool
-    nan_free: bool
-    excluded_points: list[list[float]] = _advisory(_CODE_MEASURE, default=...)
-    excluded_kappa: list[Literal["inf", "finite", "nan"]]
-    point_counts: dict[str, int] = _advisory(_CODE_MEASURE, default=...)
-    file_hashes: dict[str, Sha256]
-    reference: CodeReference = _advisory(_CODE_MEASURE, default=...)
-    seconds: float = _advisory("the code check's wall time", default=...)
-    reason: str
-    label: LABEL
-    saddle_points: list[list[float]] = _advisory(_CODE_MEASURE, default=...)
-    issf_margin_vs_rounding: MarginVsRounding = _advisory(
-        "the code check's own bound of the ISSf margin against the code's rounding (about the "
-        "emitted code; not a condition of the certificate, verify does not re-do it)",
-        default=...,
-    )
-    certificate_digest: Sha256 = _optional(
-        description="the certificate digest the code was emitted with (64 lowercase hex)"
-    )
-    files: dict[str, Sha256] = _optional(description="code file name -> SHA-256 (64 lowercase hex)")
-
-
-class CertificateModel(_Model):
+class CertificateModel(StrictModel):
     """``certificate.json`` (``romsynth.certificate.records.Certificate``), schema version 2.0."""
 
     problem: str
-    problem_file: str = _advisory(
+    problem_file: str = advisory_field(
         "the path the problem was read from (provenance); problem_sha256 decides", default=...
     )
     problem_sha256: Sha256
@@ -419,21 +164,21 @@ class CertificateModel(_Model):
     constants: list[QuantityModel]
     matrices: Matrices
     error_coordinates: list[ErrorCoordinate]
-    disturbance: _or_empty(DisturbanceRecord)
+    disturbance: or_empty(DisturbanceRecord)
     interface: InterfaceRecord
-    validation: _or_empty(ValidationRecord) = _advisory(
+    validation: or_empty(ValidationRecord) = advisory_field(
         "simulation evidence; verify does not simulate", default=...
     )
-    code: _or_empty(CodeRecord)
-    sweep: list[SweepEntry] = _advisory(
+    code: or_empty(CodeRecord)
+    sweep: list[SweepEntry] = advisory_field(
         "the solver's answers at each trial lambda: advice, only the exact check decides",
         default=...,
     )
     notes: list[str]
-    versions: dict[str, str] = _advisory(
+    versions: dict[str, str] = advisory_field(
         "tool and library versions of the certify run (provenance)", default=...
     )
-    command: str = _advisory("the certify command line (provenance)", default=...)
+    command: str = advisory_field("the certify command line (provenance)", default=...)
     schema_version: str
 
     @field_validator("schema_version")
@@ -601,7 +346,7 @@ def parse_certificate(text: str, source: str = "<certificate>") -> Certificate:
         ) from None
     except _Duplicate as exc:
         raise ProblemError(
-            f"not a certificate: the key {_show(exc.args[0])} appears twice in one object",
+            f"not a certificate: the key {shown(exc.args[0])} appears twice in one object",
             "",
             source,
         ) from None
@@ -641,7 +386,7 @@ def _path(loc: tuple[Any, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in _TAGS or part == "[key]":
+        elif part in OR_EMPTY_TAGS or part == "[key]":
             continue
         else:
             out += f".{part}" if out else str(part)
@@ -660,13 +405,8 @@ def _kind(value: Any) -> str:
     if isinstance(value, list):
         return "an array"
     if isinstance(value, str):
-        return f"the string {_show(value)}"
-    return f"the number {_show(value)}"
-
-
-def _show(value: Any) -> str:
-    text = repr(value) if isinstance(value, str) else str(value)
-    return text if len(text) <= 60 else text[:45] + f"... ({len(text)} characters)"
+        return f"the string {shown(value)}"
+    return f"the number {shown(value)}"
 
 
 _EXPECTED = {

@@ -18,11 +18,22 @@ validation finds a violation.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from fractions import Fraction
 from pathlib import Path
 
 from romsynth.certificate.constants import constant_named
+from romsynth.certificate.subrecords import (
+    CodeRecord,
+    DisturbanceRecord,
+    ErrorCoordinate,
+    InterfaceRecord,
+    Matrices,
+    SweepEntry,
+    ValidationRecord,
+    dump,
+    typed,
+)
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -78,6 +89,12 @@ class Condition:
     margin: float | None = None
     detail: str = ""
     exact: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def stated(cls, key: str, words, holds: bool, label: str, **numbers) -> Condition:
+        """A condition whose prose is ``words`` (:class:`romsynth.certificate.explain.Words`:
+        title, equation, detail), its numbers (``value``, ``margin``, ``exact``) given."""
+        return cls(key, words.title, words.equation, holds, label, detail=words.detail, **numbers)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "holds", bool(self.holds))
@@ -178,17 +195,36 @@ class Certificate:
     scope: str
     conditions: tuple[Condition, ...]
     constants: tuple[Quantity, ...] = ()
-    matrices: dict[str, dict[str, object]] = field(default_factory=dict)
-    error_coordinates: tuple[dict[str, str], ...] = ()
-    disturbance: dict[str, object] = field(default_factory=dict)
-    interface: dict[str, object] = field(default_factory=dict)
-    validation: dict[str, object] = field(default_factory=dict)
-    code: dict[str, object] = field(default_factory=dict)
-    sweep: tuple[dict[str, float | None], ...] = ()
+    matrices: Matrices = field(default_factory=Matrices)
+    error_coordinates: tuple[ErrorCoordinate, ...] = ()
+    disturbance: DisturbanceRecord | None = None  # None: not derived (JSON {})
+    interface: InterfaceRecord = field(default_factory=lambda: InterfaceRecord(method="declared"))
+    validation: ValidationRecord | None = None  # None: not validated (JSON {})
+    code: CodeRecord | None = None  # None: no code emitted (JSON {})
+    sweep: tuple[SweepEntry, ...] = ()
     notes: tuple[str, ...] = ()
     versions: dict[str, str] = field(default_factory=dict)
     command: str = ""
     schema_version: str = SCHEMA_VERSION
+
+    def __post_init__(self) -> None:
+        """The sub-records typed (plain JSON-shaped values are validated as the reader
+        validates them: :func:`romsynth.certificate.subrecords.typed`)."""
+
+        def put(name: str, value: object) -> None:
+            object.__setattr__(self, name, value)
+
+        put("matrices", typed(Matrices, self.matrices))
+        put("interface", typed(InterfaceRecord, self.interface))
+        put("error_coordinates", tuple(typed(ErrorCoordinate, c) for c in self.error_coordinates))
+        put("sweep", tuple(typed(SweepEntry, e) for e in self.sweep))
+        for name, model in (
+            ("disturbance", DisturbanceRecord),
+            ("validation", ValidationRecord),
+            ("code", CodeRecord),
+        ):
+            value = getattr(self, name)
+            put(name, typed(model, value) if value else None)
 
     def constant(self, name: str) -> Quantity | None:
         """The constant ``name`` (a registry name: KeyError otherwise), None when absent."""
@@ -202,16 +238,32 @@ class Certificate:
         """The SOS route's V(z) as (exponents k x p, float coefficients k), else None."""
         import numpy as np
 
-        record = self.matrices.get("V")
-        if not record:
+        record = self.matrices.V
+        if record is None:
             return None
         return (
-            np.array(record["monomials"], dtype=int).reshape(len(record["rows"]), -1),
-            np.array(record["rows"], dtype=float),
+            np.array(record.monomials, dtype=int).reshape(len(record.rows), -1),
+            np.array(record.rows, dtype=float),
         )
 
+    def to_data(self) -> dict[str, object]:
+        """The certificate as JSON values (what ``certificate.json`` holds)."""
+        data = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("conditions", "constants"):
+                value = [asdict(v) for v in value]
+            elif f.name in ("error_coordinates", "sweep"):
+                value = [dump(v) for v in value]
+            elif f.name in ("matrices", "interface", "disturbance", "validation", "code"):
+                value = dump(value)
+            elif isinstance(value, tuple):
+                value = list(value)
+            data[f.name] = value
+        return data
+
     def to_json(self) -> str:
-        return json.dumps(asdict(self), indent=2, allow_nan=False) + "\n"
+        return json.dumps(self.to_data(), indent=2, allow_nan=False) + "\n"
 
     def summary_line(self) -> str:
         """One JSON line for scripts (``--json``); ``digest`` is the certificate digest

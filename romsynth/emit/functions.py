@@ -152,19 +152,19 @@ def certificate_data(
             f"{cert.problem_sha256[:16]}... != {problem.source.sha256[:16]}...)"
         )
     P = None
-    rows = cert.matrices.get("P", {}).get("exact") if cert.matrices else None
+    rows = cert.matrices.P.exact if cert.matrices.P is not None else None
     if rows:
         P = tuple(tuple(_fraction(v, "P") for v in row) for row in rows)
     names = _names(problem)
     coords = []
     for entry in cert.error_coordinates:
         try:
-            expr = parse_expression(str(entry["expr"]), names)
-        except (ExpressionError, KeyError) as exc:
+            expr = parse_expression(str(entry.expr), names)
+        except ExpressionError as exc:
             raise EmitInputError(f"certificate: error coordinate does not parse: {exc}") from None
         if not isinstance(expr, sp.Expr):
             raise EmitInputError("certificate: an error coordinate is not a scalar")
-        coords.append((str(entry.get("name", "")), expr))
+        coords.append((entry.name, expr))
     q = cert.constant("mu")
     mu = None
     if q is not None:
@@ -184,10 +184,10 @@ def certificate_data(
 
 def _V_terms(cert: Certificate, p: int):
     """The SOS route's polynomial V: (exponents, exact coefficient) per term, or None."""
-    record = cert.matrices.get("V") if cert.matrices else None
-    if not record:
+    record = cert.matrices.V
+    if record is None:
         return None
-    monomials, coefficients = record.get("monomials", []), record.get("exact", [])
+    monomials, coefficients = record.monomials, record.exact
     if len(monomials) != len(coefficients) or any(
         len(m) != p or any(not isinstance(e, int) or e < 0 or e > 64 for e in m) for m in monomials
     ):
@@ -204,7 +204,7 @@ def interface_control(problem: Problem, cert: Certificate | None) -> sp.Immutabl
         return itf.control
     if itf.synthesis is None:
         return None  # black box: the user's own code
-    texts = cert.interface.get("control") if cert is not None else None
+    texts = cert.interface.control if cert is not None else None
     if isinstance(texts, list) and len(texts) == len(problem.fom.inputs):
         from romsynth.spec.expressions import parse_expression
 

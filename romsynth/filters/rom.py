@@ -127,7 +127,7 @@ what ``alternatives=`` of the bounds module requires.  The identities
   kappa_forms[i])`` are identical forms of ``J_kappa (f + g kappa)``.
 
 The forms are tested numerically (mpmath, 30 digits) and, where sympy can, symbolically
-(tests/test_filters.py).  For a single constraint there are 2 forms (1 for gaussian and
+(tests/filters/test_filters.py).  For a single constraint there are 2 forms (1 for gaussian and
 qp); for a composition 4 (plain and self-shifted, times the two multiplier forms).
 
 One construction, two backends

@@ -102,7 +102,7 @@ def _validated(ctx: Context, certificate: Certificate) -> Certificate:
     from romsynth.validation.runs import Claim, validate
 
     p = ctx.problem
-    P = np.array(certificate.matrices["P"]["rows"], dtype=float)
+    P = np.array(certificate.matrices.P.rows, dtype=float)
     claim = Claim(
         ctx.dynamics.expressions,
         P,

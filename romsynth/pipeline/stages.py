@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+from romsynth.certificate import explain
 from romsynth.certificate.records import Condition
 from romsynth.core.stage import Applied, Context, Refusal
 
@@ -34,14 +35,8 @@ class InterfaceStage:
             synthesized = synthesize_interface(problem)
         except SynthesisRefusal as exc:
             record = {"method": problem.interface.synthesis.method}
-            refused = Condition(
-                "interface_synthesis",
-                "the requested interface synthesis applies",
-                "Definition 1 (interface k)",
-                False,
-                "symbolic",
-                detail=str(exc),
-            )
+            words = explain.interface_synthesis(str(exc))
+            refused = Condition.stated("interface_synthesis", words, False, "symbolic")
             return Applied(ctx.with_products(interface=record), (refused,))
         ctx = ctx.with_products(problem=synthesized.problem, interface=synthesized.record())
         return Applied(ctx)
@@ -76,17 +71,9 @@ class RouteStage:
 
         declared = ctx.problem.certificate.route
         route = choose_route(ctx.problem)
-        names = ", ".join(r.name for r in ROUTES[:-1]) + f" or {ROUTES[-1].name}"
-        condition = Condition(
-            "route",
-            f"certificate route '{declared}' is available",
-            "certification doc, section 3",
-            route is not None,
-            "symbolic",
-            detail=""
-            if route is not None
-            else f"route '{declared}' is not implemented yet; use route: {names}",
-        )
+        names = tuple(r.name for r in ROUTES)
+        words = explain.route_available(declared, route is not None, names)
+        condition = Condition.stated("route", words, route is not None, "symbolic")
         if route is None:
             return Applied(ctx, (condition,))
         return Applied(ctx.with_products(route=route), (condition,))
@@ -100,33 +87,16 @@ class FilterStage:
     def accepts(self, ctx: Context) -> Refusal | None:
         s = ctx.problem.safety
         if s.filter.kind == "qp":
-            return Refusal(
-                Condition(
-                    "smooth_filter",
-                    "the ROM filter kappa is C^1 (so V is C^1, Definition 1)",
-                    "Definition 1; certification doc, section 2",
-                    False,
-                    "symbolic",
-                    detail="the QP filter is only Lipschitz: V built from it is not C^1 and "
-                    "r_ff is discontinuous; choose softplus, gaussian, sontag or half_sontag",
-                )
-            )
+            words = explain.smooth_filter(s.filter.kind, False)
+            return Refusal(Condition.stated("smooth_filter", words, False, "symbolic"))
         return None
 
     def apply(self, ctx: Context) -> Applied:
         from romsynth.filters.problem import problem_filter
 
         s = ctx.problem.safety
-        conditions = [
-            Condition(
-                "smooth_filter",
-                "the ROM filter kappa is C^1 (so V is C^1, Definition 1)",
-                "Definition 1; certification doc, section 2",
-                True,
-                "symbolic",
-                detail=f"{s.filter.kind} filter",
-            )
-        ]
+        words = explain.smooth_filter(s.filter.kind, True)
+        conditions = [Condition.stated("smooth_filter", words, True, "symbolic")]
         if s.sigma is None:
             conditions.append(_sigma_condition(ctx.model.discrepancy.verdict.exact))
             if not conditions[-1].holds:
@@ -136,15 +106,8 @@ class FilterStage:
 
 
 def _sigma_condition(exact_rom: bool) -> Condition:
-    return Condition(
-        "sigma_allowed",
-        "sigma may be omitted only when d = 0 is proved",
-        "eq. (issf-rom), Theorem 2",
-        exact_rom,
-        "symbolic",
-        detail="d = 0 proved symbolically"
-        if exact_rom
-        else "sigma is omitted but d is not proved zero: declare safety.sigma",
+    return Condition.stated(
+        "sigma_allowed", explain.sigma_allowed(exact_rom), exact_rom, "symbolic"
     )
 
 

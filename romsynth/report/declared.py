@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from romsynth.certificate.subrecords import DisturbanceRecord, MatrixRecord, PolynomialRecord
 from romsynth.report.doc import Block, Code, Details, Equation, Heading, Preformatted, Table, para
 from romsynth.report.fmt import num
 from romsynth.report.inputs import ReportInputs
@@ -117,15 +118,15 @@ def _interface(inputs: ReportInputs, problem) -> list[Block]:
 
 
 def _synthesized(inputs: ReportInputs) -> list[Block]:
-    record = inputs.certificate.interface or {}
-    blocks: list[Block] = [para(f"Synthesized by romsynth ({record.get('method', '?')}):")]
-    control = record.get("control") or []
+    record = inputs.certificate.interface
+    blocks: list[Block] = [para(f"Synthesized by romsynth ({record.method}):")]
+    control = record.control or []
     if control:
         text = "\n".join(f"u[{j}] = {e}" for j, e in enumerate(control))
         blocks.append(Preformatted(text))
-    for name, rows in (record.get("gains") or {}).items():
+    for name, rows in (record.gains or {}).items():
         blocks.append(para(f"gain {name} = ", Code(str(rows))))
-    blocks += [para(n, kind="note") for n in record.get("notes") or []]
+    blocks += [para(n, kind="note") for n in record.notes or []]
     return blocks
 
 
@@ -257,9 +258,8 @@ def _lie(model) -> list[Block]:
     return blocks
 
 
-def _matrix_equation(name: str, record: dict) -> list[Block]:
-    exact = record.get("exact")
-    rows = record.get("rows")
+def _matrix_equation(name: str, record: MatrixRecord) -> list[Block]:
+    exact, rows = record.exact, record.rows
     if exact and max(len(v) for row in exact for v in row) <= 12:
         return [equation(mi(name), name, matrix_from_exact(exact))]
     blocks: list[Block] = []
@@ -284,15 +284,16 @@ def _error_dynamics(inputs: ReportInputs) -> list[Block]:
     blocks: list[Block] = [Heading(3, "Error coordinates and the error dynamics")]
     if cert.error_coordinates:
         rows = tuple(
-            (c.get("name") or "", c.get("expr") or "", _bound_text(c.get("bound")))
+            (c.name, c.expr, _bound_text(c.bound))
             for c in cert.error_coordinates
         )
         blocks.append(para("z = T(x, r, r_ff), each with its declared bound |z_i| <= bound:"))
         blocks.append(Table(("z_i", "T_i(x, r, r_ff)", "bound"), rows, frozenset({0, 1})))
     else:
         blocks.append(para("The certificate records no error coordinates."))
-    polynomial = (cert.matrices or {}).get("V")
-    if cert.matrices:
+    polynomial = cert.matrices.V
+    present = {name: getattr(cert.matrices, name) for name in ("A", "E", "C", "P")}
+    if any(record is not None for record in present.values()) or polynomial is not None:
         route = {
             "local": "zdot = A z + E w + phi (phi sector-bounded on D) and psi(x) - r = C z",
             "sos": "zdot = A z + phi(z) + E w (polynomial) and psi(x) - r = C z",
@@ -303,19 +304,19 @@ def _error_dynamics(inputs: ReportInputs) -> list[Block]:
             else "V = z' P z"
         )
         blocks.append(para(f"{route}; {shape}:"))
-        for name in ("A", "E", "C", "P"):
-            if name in cert.matrices:
-                blocks += _matrix_equation(name, cert.matrices[name])
+        for name, record in present.items():
+            if record is not None:
+                blocks += _matrix_equation(name, record)
     if polynomial:
-        blocks += _polynomial_V(polynomial, [c.get("name", "") for c in cert.error_coordinates])
+        blocks += _polynomial_V(polynomial, [c.name for c in cert.error_coordinates])
     blocks += _disturbance(cert.disturbance)
     return blocks
 
 
-def _polynomial_V(record: dict, names: list[str]) -> list[Block]:
+def _polynomial_V(record: PolynomialRecord, names: list[str]) -> list[Block]:
     """The SOS route's V(z) as text (monomials in the coordinate names, exact coefficients)."""
     terms = []
-    pairs = zip(record.get("monomials", []), record.get("exact", []), strict=False)
+    pairs = zip(record.monomials, record.exact, strict=False)
     for mono, coefficient in pairs:
         factors = [
             n if e == 1 else f"{n}^{e}" for n, e in zip(names, mono, strict=False) if e
@@ -328,18 +329,18 @@ def _polynomial_V(record: dict, names: list[str]) -> list[Block]:
     ]
 
 
-def _disturbance(dist: dict) -> list[Block]:
-    if not dist:
+def _disturbance(dist: DisturbanceRecord | None) -> list[Block]:
+    if dist is None:
         return []
     meaning = {
         "jkd": "w = rdot - r_ff = J_kappa d (the feed-forward cancels the ideal part of rdot)",
         "rdot": "w = rdot (no feed-forward)",
         "rdot_and_rff": "w = (rdot, r_ff)",
-    }.get(str(dist.get("kind")), str(dist.get("kind")))
-    comps = ", ".join(str(c) for c in dist.get("components", []))
+    }.get(dist.kind, dist.kind)
+    comps = ", ".join(str(c) for c in dist.components)
     vanish = (
         "w = 0 identically (d = 0 is proved and r_ff is fed forward), so iota = 0"
-        if dist.get("vanishes")
+        if dist.vanishes
         else "w does not vanish identically"
     )
     return [para(f"Disturbance: {meaning}; components ", Code(f"({comps})"), f"; {vanish}.")]

@@ -323,8 +323,8 @@ def frontier_figure(inputs: ReportInputs) -> Figure:
 # ------------------------------------------------------------------------------ lambda sweep
 def _sweep_plot(sweep, chosen: float | None) -> MplFigure:
     fig, ax = _canvas()
-    answered = [s for s in sweep if s.get("gamma") is not None]
-    gammas = np.array([float(s["gamma"]) for s in answered]) if answered else np.array([])
+    answered = [s for s in sweep if s.gamma is not None]
+    gammas = np.array([float(s.gamma) for s in answered]) if answered else np.array([])
     positive = gammas[gammas > 0]
     use_log = positive.size > 0 and positive.max() / positive.min() > 100
     groups = (
@@ -332,11 +332,11 @@ def _sweep_plot(sweep, chosen: float | None) -> MplFigure:
         (False, "x", OBSTACLE, "exact check failed"),
     )
     for checked, marker, color, label in groups:
-        pts = [(s["lambda"], s["gamma"]) for s in answered if bool(s.get("checked")) is checked]
+        pts = [(s.decay, s.gamma) for s in answered if s.checked is checked]
         if pts:
             lam, gam = zip(*pts, strict=True)
             ax.plot(lam, gam, marker=marker, ls="none", color=color, ms=5, label=label)
-    silent = [s["lambda"] for s in sweep if s.get("gamma") is None]
+    silent = [s.decay for s in sweep if s.gamma is None]
     if silent:
         base = 0.0
         ax.plot(
@@ -363,7 +363,7 @@ def _sweep_plot(sweep, chosen: float | None) -> MplFigure:
 def sweep_figure(inputs: ReportInputs) -> Figure:
     """gamma against lambda from the sweep, checked and failed answers marked."""
     title = "LMI sweep: gamma against lambda"
-    sweep = [s for s in inputs.certificate.sweep if s.get("lambda") is not None]
+    sweep = [s for s in inputs.certificate.sweep if s.decay is not None]
     if not sweep:
         return Figure("sweep", title, "", missing="the certificate records no lambda sweep")
     caption = (
@@ -371,7 +371,7 @@ def sweep_figure(inputs: ReportInputs) -> Figure:
         "the solver's gamma; circles passed the exact rational re-check, crosses failed it "
         "(the solver's status never decides). Dashed: the lambda of the certificate."
     )
-    if all(s.get("gamma") == 0 for s in sweep):
+    if all(s.gamma == 0 for s in sweep):
         caption += " gamma = 0 at every lambda: w does not enter V's decay."
     png = _draw(_sweep_plot, sweep, _constant(inputs, "lambda"))
     return Figure("sweep", title, caption, png)

@@ -124,31 +124,31 @@ def validation_section(inputs: ReportInputs) -> list[Block]:
     """How many starts were simulated, the worst margins and the falsifier's result."""
     blocks: list[Block] = [Heading(2, "Validation by simulation", "validation")]
     v = inputs.certificate.validation
-    if not v:
+    if v is None:
         return blocks + [
             para(
                 "Validation did not run (certify validates certified results only, and not with "
                 "--no-validate). Validation can refute a certificate; it never proves one."
             )
         ]
-    violations = v.get("violations") or []
+    violations = v.violations
     rows = (
-        ("simulated starts in W (boundary included)", num(v.get("runs"))),
-        ("horizon", num(v.get("horizon"))),
-        ("worst margin of h + c >= 0", num(v.get("worst_h_margin"))),
-        ("worst margin of beta - V >= 0", num(v.get("worst_V_margin"))),
-        ("worst margin of B + c >= 0", num(v.get("worst_B_margin"))),
-        ("runs that left the workspace Y (stopped there)", num(v.get("left_workspace"))),
-        ("falsifier evaluations", num(v.get("falsifier_evaluations"))),
-        ("falsifier's worst margin", num(v.get("falsifier_worst"))),
+        ("simulated starts in W (boundary included)", num(v.runs)),
+        ("horizon", num(v.horizon)),
+        ("worst margin of h + c >= 0", num(v.worst_h_margin)),
+        ("worst margin of beta - V >= 0", num(v.worst_V_margin)),
+        ("worst margin of B + c >= 0", num(v.worst_B_margin)),
+        ("runs that left the workspace Y (stopped there)", num(v.left_workspace)),
+        ("falsifier evaluations", num(v.falsifier_evaluations)),
+        ("falsifier's worst margin", num(v.falsifier_worst)),
         ("violations", str(len(violations))),
-        ("skipped", v.get("skipped") or "no"),
-        ("seconds (wall time, from the certificate)", num(v.get("seconds"))),
+        ("skipped", v.skipped or "no"),
+        ("seconds (wall time, from the certificate)", num(v.seconds)),
     )
     verdict = "REFUTED: see the verdict" if violations else "no violation beyond the tolerance"
     blocks.append(para(f"Result: {verdict}. Validation is evidence: it can refute, never prove."))
     blocks.append(Table(("quantity", "value"), rows, frozenset({1})))
-    blocks += [para(n, kind="note") for n in v.get("notes") or []]
+    blocks += [para(n, kind="note") for n in v.notes]
     return blocks
 
 

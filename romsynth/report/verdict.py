@@ -109,16 +109,9 @@ def _change_rows(cert: Certificate) -> tuple[tuple[str, ...], ...]:
 
 
 def _refutation(cert: Certificate) -> list[Block]:
-    violations = (cert.validation or {}).get("violations") or []
+    violations = cert.validation.violations if cert.validation is not None else []
     rows = tuple(
-        (
-            str(v.get("kind")),
-            num(v.get("value")),
-            num(v.get("bound")),
-            num(v.get("tolerance")),
-            num(v.get("time")),
-            str(v.get("start")),
-        )
+        (str(v.kind), num(v.value), num(v.bound), num(v.tolerance), num(v.time), str(v.start))
         for v in violations
     )
     if not rows:

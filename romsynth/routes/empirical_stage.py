@@ -34,8 +34,8 @@ from romsynth.theorem.start import start_condition
 __all__ = ["EmpiricalStage"]
 
 
-def _refusal(key: str, title: str, doc: str, detail: str) -> Refusal:
-    return Refusal(Condition(key, title, doc, False, "symbolic", detail=detail))
+def _refusal(key: str, words) -> Refusal:
+    return Refusal(Condition.stated(key, words, False, "symbolic"))
 
 
 class EmpiricalStage:
@@ -49,26 +49,11 @@ class EmpiricalStage:
         p = ctx.problem
         coords = p.certificate.error_coordinates
         if p.interface.black_box and ctx.black_box is None:
-            return _refusal(
-                "black_box_given",
-                "the black-box interface is given on the command line",
-                "Definition 1",
-                "pass --interface module:function",
-            )
+            return _refusal("black_box_given", explain.black_box_missing())
         if not coords or any(c.bound is None for c in coords):
-            return _refusal(
-                "route",
-                "the empirical route needs bounded error coordinates",
-                "certification doc, section 3",
-                "declare certificate.error_coordinates with bounds",
-            )
+            return _refusal("route", explain.empirical_coordinates_missing())
         if output_map(p, tuple(c.expr for c in coords)) is None:
-            return _refusal(
-                "route",
-                "psi(x) - r = C z",
-                "eq. (lyap1)",
-                "psi - r is not a linear function of the error coordinates",
-            )
+            return _refusal("route", explain.empirical_output_not_linear())
         return None
 
     def apply(self, ctx: Context) -> Applied:
@@ -83,14 +68,7 @@ class EmpiricalStage:
             bool(np.all(np.linalg.eigvalsh(P - CtC) >= -1e-12))
             and sp.Matrix(sp.eye(len(expressions)) - C.T * C).is_positive_semidefinite
         )
-        first = Condition(
-            "lyap1",
-            "P - rho C'C >= 0 with P = I, rho = 1",
-            "eq. (lyap1)",
-            lyap1,
-            "symbolic",
-            detail="C selects tracking-error coordinates",
-        )
+        first = Condition.stated("lyap1", explain.empirical_lyap1(), lyap1, "symbolic")
         if not lyap1:
             return Applied(ctx, (first,))
         records = _fitted_records(ctx, expressions, tuple(c.bound for c in coords), P)
@@ -176,31 +154,16 @@ def _theorem(s, fit, bounds, cap: float, expressions, coord_bounds) -> Records:
 
 
 def _fitted_decay(fit, lam: Fraction, iota: Fraction) -> Condition:
-    return Condition(
-        "lyap2",
-        "Vdot <= -lambda V + iota along the simulated runs (V = ||z||^2)",
-        "eq. (lyap2)",
-        True,
-        "empirical",
-        value=float(lam),
-        detail=(
-            f"{fit.runs} runs, {fit.samples} samples, {fit.horizon:g} s each: lambda = "
-            f"{float(lam):.6g} with iota = {float(iota):.3g}; the decay estimate (iota ~ 0) is "
-            f"{fit.decay:.6g}, 90% bootstrap interval [{fit.confidence[0]:.6g}, "
-            f"{fit.confidence[1]:.6g}]"
-        ),
+    words = explain.fitted_decay(
+        fit.runs, fit.samples, fit.horizon, lam, iota, fit.decay, fit.confidence
     )
+    return Condition.stated("lyap2", words, True, "empirical", value=float(lam))
 
 
 def _fitted_beta(beta: Fraction, lam: Fraction, iota: Fraction) -> Condition:
-    return Condition(
-        "beta_fixed_point",
-        "beta > iota / lambda",
-        "Definition 1",
-        beta * lam > iota,
-        "empirical",
-        value=float(beta),
-        detail=f"beta = {float(beta):.6g}, iota/lambda = {float(iota / lam):.6g}",
+    words = explain.fitted_beta(beta, iota / lam)
+    return Condition.stated(
+        "beta_fixed_point", words, beta * lam > iota, "empirical", value=float(beta)
     )
 
 

@@ -29,6 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 import sympy as sp
 
+from romsynth.certificate import explain
 from romsynth.certificate.records import Condition
 from romsynth.core import exact
 from romsynth.core.stage import Stage
@@ -93,15 +94,13 @@ class QuadraticFunction:
         check, answer = self.check, self.answer
         solver = getattr(answer, "source", None) or f"{answer.solver} ({answer.status})"
         title, extra = _lmi_form(check)
-        lyap2 = Condition(
+        lyap2 = Condition.stated(
             "lyap2",
-            title,
-            "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2",
+            explain.decay_lmi(title, solver, check.lyap2.margin),
             check.lyap2.holds,
             "sdp+check",
             value=check.decay,
             margin=Fraction(check.lyap2.margin),
-            detail=f"answered by {solver}; exact check: <= -{float(check.lyap2.margin):.3g} I",
             exact={
                 "lambda": exact.fraction_text(check.decay),
                 "gamma": exact.fraction_text(check.gamma),
@@ -109,15 +108,13 @@ class QuadraticFunction:
                 **extra,
             },
         )
-        lyap1 = Condition(
+        lyap1 = Condition.stated(
             "lyap1",
-            "P - rho C'C >= 0 (V >= rho ||psi - kappa||^2)",
-            "eq. (lyap1)",
+            explain.lmi_lyap1(check.lyap1.margin),
             check.lyap1.holds,
             "sdp+check",
             value=check.rho,
             margin=check.lyap1.margin,
-            detail=f"exact check: >= {float(check.lyap1.margin):.3g} I",
             exact={
                 "rho": exact.fraction_text(check.rho),
                 "margin": exact.fraction_text(check.lyap1.margin),
@@ -206,31 +203,25 @@ class PolynomialFunction:
             f"{name}: {g.method}" for name, g in [("lyap1", check.lyap1), ("lyap2", check.lyap2)]
         )
         margin = _gram_margin(check.lyap2)
-        lyap2 = Condition(
+        lyap2 = Condition.stated(
             "lyap2",
-            f"-dV/dz (f(z) + E w) - lambda V + gamma ||w||^2 - sum_i s_i (b_i^2 - z_i^2) is SOS "
-            f"in (z, w), every s_i SOS (V of degree {degree})",
-            "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2 on D",
+            explain.sos_decay(degree, how, methods, margin),
             check.lyap2.holds and all(m.holds for m in check.multipliers),
             "sdp+check",
             value=check.decay,
             margin=margin,
-            detail=f"{how}; exact Gram checks ({methods}), lambda_min >= {float(margin):.3g}",
             exact={
                 "lambda": exact.fraction_text(check.decay),
                 "gamma": exact.fraction_text(check.gamma),
             },
         )
-        lyap1 = Condition(
+        lyap1 = Condition.stated(
             "lyap1",
-            "V - z'P z is SOS and P - rho C'C >= 0 (V >= rho ||psi - kappa||^2)",
-            "eq. (lyap1)",
+            explain.sos_lyap1(check.lyap1.method, check.lyap1_matrix.margin),
             check.lyap1.holds and check.lyap1_matrix.holds,
             "sdp+check",
             value=check.rho,
             margin=check.lyap1_matrix.margin,
-            detail=f"exact Gram check of V - z'Pz ({check.lyap1.method}); "
-            f"P - rho C'C >= {float(check.lyap1_matrix.margin):.3g} I",
             exact={
                 "rho": exact.fraction_text(check.rho),
                 "margin": exact.fraction_text(check.lyap1_matrix.margin),

@@ -19,6 +19,7 @@ from fractions import Fraction
 import numpy as np
 import sympy as sp
 
+from romsynth.certificate import explain
 from romsynth.certificate.records import Condition, Quantity
 from romsynth.core import exact
 from romsynth.core.stage import Applied, Context, Refusal
@@ -33,10 +34,6 @@ __all__ = [
     "StabilityStage",
     "SweepStage",
 ]
-
-
-def _truncated(text: str, limit: int = 400) -> str:
-    return text if len(text) <= limit else text[:limit] + " ... (truncated)"
 
 
 class ErrorDynamicsStage:
@@ -54,26 +51,12 @@ class ErrorDynamicsStage:
         try:
             dynamics = route.derive(ctx.model)
         except RouteRefusal as exc:
-            failed = Condition(
-                "linear_error_dynamics",
-                route.dynamics_title,
-                f"certification doc, section 3 ({route.doc_name} route)",
-                False,
-                "symbolic",
-                detail=str(exc),
-            )
+            words = explain.error_dynamics_refused(route.dynamics_title, route.doc_name, str(exc))
+            failed = Condition.stated("linear_error_dynamics", words, False, "symbolic")
             return Applied(ctx, (failed,))
-        detail = f"z = ({', '.join(dynamics.names)}), w = {dynamics.w_kind}"
-        if route.remainder:
-            detail += f", phi = {_truncated(str([sp.sstr(e) for e in dynamics.phi]))}"
-        holds = Condition(
-            "linear_error_dynamics",
-            route.dynamics_title + " and psi(x) - r = C z",
-            "certification doc, section 3",
-            True,
-            "symbolic",
-            detail=detail,
-        )
+        phi = str([sp.sstr(e) for e in dynamics.phi]) if route.remainder else None
+        words = explain.error_dynamics(route.dynamics_title, dynamics.names, dynamics.w_kind, phi)
+        holds = Condition.stated("linear_error_dynamics", words, True, "symbolic")
         return Applied(ctx.with_products(dynamics=dynamics), (holds,))
 
 
@@ -93,27 +76,10 @@ class StabilityStage:
             # lambda and the gain condition (lambda > alpha) are the proof
             return None
         eig = float(np.max(np.linalg.eigvals(A).real))
-        if eig >= 0:
-            detail = (
-                f"the tracking loop is not stable: max Re eig(A) = {eig:.6g} >= 0, so no "
-                "simulation function of this form exists; fix the interface gains"
-            )
-        else:
-            detail = (
-                f"the fastest certifiable decay -2 max Re eig(A) = {top:.6g} does not exceed "
-                f"alpha = {alpha:.6g}: the gain condition lambda >= alpha + eps mu/(4 rho) "
-                "cannot hold; lower alpha or speed up the tracking loop"
-            )
+        words = explain.decay_above_alpha(top, alpha, eig)
         return Refusal(
-            Condition(
-                "decay_above_alpha",
-                "the tracking loop decays faster than alpha (lambda in (alpha, -2 max Re eig A))",
-                "eq. (gain-conditions)",
-                False,
-                "sampled",
-                value=top,
-                margin=top - alpha,
-                detail=detail + " (floating-point eigenvalues of the exact A)",
+            Condition.stated(
+                "decay_above_alpha", words, False, "sampled", value=top, margin=top - alpha
             )
         )
 
@@ -213,27 +179,15 @@ def _sector_quantity(name: str, result, how: str) -> Quantity:
 def _sector_applied(ctx: Context, bound, q: Quantity, qw: Quantity | None) -> Applied:
     from romsynth.theorem.records import exact_of, weakest
 
-    statement = "||phi(z)|| <= L ||z|| on the domain D = {|z_i| <= bound_i}"
     ok_z = q.label in ("interval", "symbolic")
-    detail = f"L = {q.value:.6g} ({q.how})" if ok_z else f"L {q.how}"
     label, constants = q.label, [q]
+    w_bound = L_w = how_w = None
     if qw is not None:
         constants.append(qw)
-        statement = (
-            "||phi(z, w)|| <= L ||z|| + L_w ||w|| on D x {|w_i| <= w_bound} "
-            f"(w_bound = {float(ctx.dynamics.w_bound):.6g})"
-        )
-        detail += f"; L_w = {qw.value:.6g} ({qw.how})"
+        w_bound, L_w, how_w = ctx.dynamics.w_bound, qw.value, qw.how
         label = weakest([q.label, qw.label])
-    condition = Condition(
-        "sector_bound",
-        statement,
-        "certification doc, section 3 (S-procedure)",
-        bound is not None,
-        label,
-        value=exact_of(q),
-        detail=detail,
-    )
+    words = explain.sector_norm(q.value, q.how, ok_z, w_bound, L_w, how_w)
+    condition = Condition.stated("sector_bound", words, bound is not None, label, value=exact_of(q))
     if bound is not None:
         ctx = ctx.with_products(sector=bound)
     return Applied(ctx, (condition,), tuple(constants))
@@ -270,21 +224,13 @@ def _row_condition(entries, missing, largest: float) -> Condition:
     worst = max(
         entries, key=lambda b: (b.upper or 0) / max(b.lower or 1e-300, 1e-300), default=None
     )
-    if not ok:
-        detail = f"entries not bounded: {', '.join(map(str, missing[:5]))}"
-    else:
-        detail = f"{len(entries)} entries bounded, largest {largest:.6g}"
-        if worst is not None and worst.upper and worst.lower:
-            detail += f"; loosest upper/sampled ratio {worst.upper / max(worst.lower, 1e-300):.3g}"
-    return Condition(
-        "sector_bound",
-        "|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on the domain (every entry a "
-        "sound bound of |d phi_i / d(z, w)_j|)",
-        "certification doc, section 3 (S-procedure, one multiplier per row)",
-        ok,
-        "interval" if ok else "sampled",
-        value=exact.to_fraction(float(largest)),
-        detail=detail,
+    loosest = None
+    if worst is not None and worst.upper and worst.lower:
+        loosest = worst.upper / max(worst.lower, 1e-300)
+    words = explain.sector_rows(len(entries), largest, loosest, missing)
+    label = "interval" if ok else "sampled"
+    return Condition.stated(
+        "sector_bound", words, ok, label, value=exact.to_fraction(float(largest))
     )
 
 
@@ -324,16 +270,8 @@ class SweepStage:
         ctx = ctx.with_products(candidates=candidates)
         if functions:
             return Applied(ctx)
-        detail = f"no solver answer at any of {len(grid)} decay rates passed the exact check"
-        detail += route.sweep_failure(ctx, E, float(grid[0]))
-        failed = Condition(
-            "lyap2",
-            "the decay LMI holds (Vdot <= -lambda V + gamma ||w||^2)",
-            "eq. (lyap2)",
-            False,
-            "sdp+check",
-            detail=detail,
-        )
+        words = explain.no_checked_answer(len(grid), route.sweep_failure(ctx, E, float(grid[0])))
+        failed = Condition.stated("lyap2", words, False, "sdp+check")
         return Applied(ctx, (failed,))
 
 
@@ -365,27 +303,14 @@ def sector_tolerance(ctx: Context, E, lam: float, steps: int = 12) -> str:
         _, check = program.solve_checked(lam)
         return check is not None and check.holds
 
+    rows = sector.rows is not None
     if not passes(1e-6):
-        return f"; even a vanishing sector bound fails at lambda = {lam:.4g}"
+        return explain.sector_too_large(lam, None, L, Lw, rows)
     low, high = 1e-6, 1.0
     for _ in range(steps):
         mid = math.sqrt(low * high)
         low, high = (mid, high) if passes(mid) else (low, mid)
-    if sector.rows is not None:
-        return (
-            f"; at lambda = {lam:.4g} the row-wise sector LMI passes only with every bound "
-            f"L_ij scaled by {low:.3g} (the largest, {L:.4g}, would have to be "
-            f"{low * L:.4g}): shrink the domain D (and the disturbance box), or speed up "
-            "the tracking loop"
-        )
-    limit = f"L <= {low * L:.4g}" + ("" if Lw is None else f", L_w <= {low * Lw:.4g}")
-    return (
-        f"; at lambda = {lam:.4g} the sector LMI passes only up to {limit}, while the sound "
-        f"bound is L = {L:.4g}"
-        + ("" if Lw is None else f", L_w = {Lw:.4g}")
-        + f" ({1 / low:.3g} times too large): shrink the domain D (and the disturbance box), "
-        "or speed up the tracking loop"
-    )
+    return explain.sector_too_large(lam, low, L, Lw, rows)
 
 
 def _scaled(sector: SectorBound, t: float) -> dict:

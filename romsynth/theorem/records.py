@@ -42,10 +42,6 @@ def weakest(labels: list[str]) -> str:
     return "symbolic"
 
 
-def _fmt(value: Fraction | float | None) -> str:
-    return "none" if value is None else f"{float(value):.6g}"
-
-
 @dataclasses.dataclass(frozen=True)
 class Records:
     """What the theorem stage records: conditions, constants, matrices, the guarantee."""
@@ -119,39 +115,15 @@ def separation_condition(bounds: Bounds) -> Condition:
     """eq. (issf-rom) strictly on Y_c: inf max(||L_g h||^2, -b) > 0."""
     q = bounds.separation
     ok = bounds.separated
-    return Condition(
-        "issf",
-        "the ISSf condition a . kappa > b holds strictly on Y_c",
-        "eq. (issf-rom)",
-        ok,
-        q.label,
-        value=exact_of(q),
-        margin=exact_of(q),
-        detail=(
-            f"inf over Y_c (cbar = {bounds.cbar:.4g}) of max(||L_g h||^2, -b) = "
-            f"{_fmt(q.value)} > 0, and phi(u) > max(0, u) for the smooth filter kind"
-            if ok
-            else f"Y_c meets {{a = 0, b >= 0}} (inf max(||L_g h||^2, -b) = {_fmt(q.value)}): "
-            "the condition cannot hold there (an obstacle centre or a low saddle)"
-        ),
-    )
+    words = explain.separation(ok, bounds.cbar, q.value)
+    return Condition.stated("issf", words, ok, q.label, value=exact_of(q), margin=exact_of(q))
 
 
 def bound_condition(q: Quantity) -> Condition:
     """One sound bound (delta, A0, A1, A2) as a condition: it exists, and how."""
-    ok = q.value is not None
-    return Condition(
-        f"bound_{q.name}",
-        f"{q.name}: {q.how}",
-        "certification doc, section 4",
-        ok,
-        q.label,
-        value=exact_of(q),
-        detail=(
-            f"sound bound {q.value:.6g}, sampled {q.lower:.6g}, ratio {q.ratio:.4g}"
-            if ok and q.label == "interval" and q.lower is not None and q.ratio is not None
-            else ((q.how if q.label == "symbolic" else f"{q.value:.6g}") if ok else "not bounded")
-        ),
+    words = explain.bound(q.name, q.how, q.label, q.value, q.lower, q.ratio)
+    return Condition.stated(
+        f"bound_{q.name}", words, q.value is not None, q.label, value=exact_of(q)
     )
 
 
@@ -164,37 +136,23 @@ def _delta_condition(q: Quantity, outcome: Outcome, boxed: float | None) -> Cond
         exact_record["delta"] = q.exact or ""
     if boxed is not None:
         exact_record["box_bound"] = exact.fraction_text(exact.to_fraction(float(boxed)))
-    detail = (
-        f"sound bound {q.value:.6g}, sampled {_fmt(q.lower)}, ratio "
-        f"{'none' if q.ratio is None else f'{q.ratio:.4g}'}, over Y_c x {{z'Pz <= beta_cap = "
-        f"{float(cap):.6g}}} ({DELTA_METHOD})"
-        + ("" if boxed is None else f"; the bounding box of the ellipsoid would give {boxed:.6g}")
-        if ok
-        else f"not bounded over Y_c x {{z'Pz <= beta_cap = {float(cap):.6g}}}: {q.how}"
+    words = explain.delta_on_ellipsoid(
+        ok, q.value, q.lower, q.ratio, cap, DELTA_METHOD, boxed, q.how
     )
-    return Condition(
-        "bound_delta",
-        "delta >= sup ||d|| over Y_c x {z'Pz <= beta_cap} (d depends on z)",
-        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
-        ok,
-        q.label,
-        value=exact_of(q),
-        detail=detail,
-        exact=exact_record,
+    return Condition.stated(
+        "bound_delta", words, ok, q.label, value=exact_of(q), exact=exact_record
     )
 
 
 def _cap_condition(outcome: Outcome) -> Condition:
     beta, cap = outcome.beta.beta, outcome.beta_cap
-    return Condition(
+    return Condition.stated(
         "beta_within_cap",
-        "beta <= beta_cap: Omega_beta lies in Y_c x {z'Pz <= beta_cap}, where delta was bounded",
-        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        explain.beta_within_cap(beta, cap),
         beta <= cap,
         "symbolic",
         value=beta,
         margin=cap - beta,
-        detail=f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact rationals)",
         exact={"beta": exact.fraction_text(beta), "beta_cap": exact.fraction_text(cap)},
     )
 
@@ -203,20 +161,15 @@ def _beta_condition(bounds: Bounds, outcome: Outcome) -> Condition:
     """Definition 1's fixed point beta > iota / lambda."""
     check, beta = outcome.check, outcome.beta
     label = weakest([q.label for q in bounds.all()] + ["sdp+check"])
-    return Condition(
+    ratio = None if not beta.feasible else outcome.iota / check.decay
+    words = explain.beta_fixed_point(beta.reason, beta.beta, ratio, beta.small_gain)
+    return Condition.stated(
         "beta_fixed_point",
-        "beta > iota / lambda (Definition 1), iota = gamma wbar(beta)^2",
-        "Definition 1",
+        words,
         beta.feasible,
         label,
         value=beta.beta,
-        margin=None if not beta.feasible else beta.beta - outcome.iota / check.decay,
-        detail=beta.reason
-        or (
-            f"beta = {float(beta.beta):.6g} > iota/lambda = "
-            f"{float(outcome.iota / check.decay):.6g} (small-gain factor "
-            f"{beta.small_gain:.3g} < 1)"
-        ),
+        margin=None if ratio is None else beta.beta - ratio,
     )
 
 
@@ -239,40 +192,19 @@ def _conclusion(s, bounds: Bounds, final: Final) -> list[Condition]:
 def gain_condition(rho, decay, alpha, eps, mu, label: str) -> Condition:
     """eq. (gain-conditions): lambda >= alpha + eps mu / (4 rho), in exact rationals."""
     gain = thm.gain_condition_margin(rho, decay, alpha, eps, mu)
-    return Condition(
-        "gain_condition",
-        "lambda >= alpha + eps mu / (4 rho)",
-        "eq. (gain-conditions)",
-        gain >= 0,
-        label,
-        value=decay,
-        margin=gain,
-        detail=(
-            f"lambda = {float(decay):.6g}, alpha = {float(alpha):.6g}, eps = "
-            f"{float(eps):.6g}, mu = {float(mu):.6g}, rho = {float(rho):.6g}"
-        ),
-    )
+    words = explain.gain_condition(decay, alpha, eps, mu, rho)
+    return Condition.stated("gain_condition", words, gain >= 0, label, value=decay, margin=gain)
 
 
 def region_closure(c: Fraction, cbar: float, closed: bool, cap: float, label: str) -> Condition:
     """c <= cbar: the bounds were taken over a region that holds the inflated safe set."""
-    return Condition(
+    return Condition.stated(
         "region_closure",
-        "the inflation c is no larger than the cbar of the region Y_cbar the bounds used",
-        "certification doc, section 2",
+        explain.region_closure(closed, c, cbar, cap),
         closed,
         label,
         value=c,
         margin=exact.to_fraction(float(cbar)) - c,
-        detail=(
-            f"c = {float(c):.6g} <= cbar = {cbar:.6g}"
-            if closed
-            else f"no candidate region closes: the closest miss is cbar = {cbar:.6g}, where "
-            f"the bounds give c = {float(c):.6g} > cbar (largest cbar clear of the "
-            f"obstacle centres: {cap:.4g}); a smaller c needs a faster tracking loop "
-            "(larger lambda, smaller gamma), a slower-varying filter (smaller "
-            "||J_kappa||), a smaller epsilon or a smaller discrepancy delta"
-        ),
     )
 
 
@@ -282,15 +214,13 @@ def _domain_conditions(dynamics, outcome: Outcome) -> list[Condition]:
     box = w_box(dynamics)
     if box is not None and outcome.wbar is not None:
         out.append(
-            Condition(
+            Condition.stated(
                 "w_in_box",
-                "||w|| <= wbar stays inside the box |w_i| <= w_bound of the sector bound",
-                "mean value theorem on D x W (certification doc, section 3)",
+                explain.w_in_box(outcome.wbar, box),
                 outcome.wbar <= box,
                 "interval",
                 value=outcome.wbar,
                 margin=box - outcome.wbar,
-                detail=f"wbar = {float(outcome.wbar):.6g}, w_bound = {float(box):.6g}",
             )
         )
     return out
@@ -298,29 +228,14 @@ def _domain_conditions(dynamics, outcome: Outcome) -> list[Condition]:
 
 def _omega_in_domain(dynamics, outcome: Outcome) -> Condition:
     if all(b is None for b in dynamics.bounds):
-        return Condition(
-            "omega_in_domain",
-            "Omega_beta lies in the domain D",
-            "Definition 1",
-            True,
-            "symbolic",
-            detail="no coordinate bounds declared: D is the whole error space "
-            "(the error dynamics are exactly linear everywhere)",
-        )
+        return Condition.stated("omega_in_domain", explain.omega_in_whole_space(), True, "symbolic")
     ok, worst = _reach(dynamics, outcome)
-    return Condition(
+    return Condition.stated(
         "omega_in_domain",
-        "{z'Pz <= beta} lies inside the declared coordinate bounds",
-        "Definition 1 (Omega_beta in D)",
+        explain.omega_in_domain(worst),
         ok,
         "symbolic",
         value=None if worst is None else worst[1],
-        detail=""
-        if worst is None
-        else (
-            f"largest beta (P^-1)_ii / bound_i^2 = {float(explain.round_up(worst[1])):.6g} "
-            f"(coordinate {worst[0]}; at most 1 means inside)"
-        ),
     )
 
 
@@ -385,23 +300,5 @@ def _constants(s, outcome: Outcome, bounds: Bounds) -> list[Quantity]:
 
 
 def _beta_rule(outcome: Outcome) -> str:
-    if outcome.beta_cap is not None:
-        return (
-            f"the chosen level of Omega_beta, at most beta_cap = {float(outcome.beta_cap):.6g} "
-            "(d depends on z, and delta was bounded over {z'Pz <= beta_cap}); beta_cap is "
-            "the largest level inside the declared coordinate bounds when that closes, else "
-            f"{CAP_FACTOR} x the smallest level the fixed point and the start accept (raised "
-            "until one closes); the fixed point then takes the smallest admissible beta, or "
-            "beta_cap itself when wbar does not grow with beta"
-        )
-    if outcome.wbar is not None and outcome.iota is not None and outcome.iota == 0:
-        return (
-            "the chosen level of Omega_beta: iota = 0, so the largest beta that keeps "
-            "Omega_beta inside the declared coordinate bounds (or that contains the start)"
-        )
-    return (
-        "the chosen level of Omega_beta: the smallest admissible, 1.05 x the fixed point "
-        "sqrt(beta) = sqrt(gamma) u0 / (sqrt(lambda) - sqrt(gamma) u1), raised to contain "
-        "the start; when wbar does not grow with beta, the largest inside the coordinate "
-        "bounds (a larger Omega_beta at no cost in c)"
-    )
+    iota_zero = outcome.wbar is not None and outcome.iota is not None and outcome.iota == 0
+    return explain.beta_rule(outcome.beta_cap, CAP_FACTOR, iota_zero)

@@ -12,6 +12,7 @@ from fractions import Fraction
 
 import sympy as sp
 
+from romsynth.certificate import explain
 from romsynth.certificate.records import Condition
 from romsynth.core import exact
 
@@ -24,16 +25,7 @@ def start_condition(s, v0: Fraction | None, beta: Fraction, c: Fraction, mu: Fra
 
     p = s.problem
     if p.start.point is None:
-        return [
-            Condition(
-                "start_in_W",
-                "the start box lies in W",
-                "Theorem 2",
-                False,
-                "sampled",
-                detail="start boxes are not supported by this version",
-            )
-        ]
+        return [Condition.stated("start_in_W", explain.start_box(), False, "sampled")]
     y0 = s.start_y
     box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
     h0 = inf(s.rom_filter.h, box, quantity="h(y0)", time_limit=2.0)
@@ -42,16 +34,7 @@ def start_condition(s, v0: Fraction | None, beta: Fraction, c: Fraction, mu: Fra
         if outside is not None:
             return [outside]
     if h0.rigorous is None or v0 is None:
-        return [
-            Condition(
-                "start_in_W",
-                "the start lies in W",
-                "Theorem 2",
-                False,
-                "sampled",
-                detail="h(y0) or V(x0) could not be enclosed",
-            )
-        ]
+        return [Condition.stated("start_in_W", explain.start_not_enclosed(), False, "sampled")]
     return [_in_w(s, exact.to_fraction(h0.rigorous), v0, beta, c, mu)]
 
 
@@ -63,27 +46,13 @@ def _in_w(s, h_low: Fraction, v0: Fraction, beta: Fraction, c: Fraction, mu: Fra
     )
     b_plus_c = h_low - v0 / mu + c
     ok = inside_y and v0 <= beta and b_plus_c >= 0
-    detail = (
-        f"h(pi(x0)) >= {float(h_low):.6g}, V(x0) <= {float(v0):.6g} (beta = {float(beta):.6g}), "
-        f"B(x0) + c >= {float(b_plus_c):.6g}"
-    )
-    if not inside_y:
-        detail = f"pi(x0) = {y0} lies outside the workspace Y; " + detail
-    elif not ok:
-        detail = (
-            "the start lies outside W: "
-            + detail
-            + ("; move the start, or start on the reduced-order surface (psi(x0) = kappa(pi(x0)))")
-        )
-    return Condition(
+    return Condition.stated(
         "start_in_W",
-        "the start x0 lies in W = {B + c >= 0} and Omega_beta",
-        "Theorem 2",
+        explain.start_in_w(ok, inside_y, y0, h_low, v0, beta, b_plus_c),
         ok,
         "interval",
         value=b_plus_c,
         margin=min(b_plus_c, beta - v0),
-        detail=detail,
         exact={"h0_lower": exact.fraction_text(h_low), "V0_upper": exact.fraction_text(v0)},
     )
 
@@ -101,19 +70,12 @@ def _below_inflation(s, box, y0, c: Fraction) -> Condition | None:
     b0 = sp.simplify(s.rom_filter.b.subs(at))
     where = ""
     if all(e == 0 for e in a0) and b0.is_number and b0 >= 0:
-        where = (
-            f"; there L_g h = 0 and b = {sp.sstr(b0)} >= 0: no input meets the ISSf condition "
-            "and the filter is undefined"
-        )
-    return Condition(
+        where = explain.filter_undefined_at(sp.sstr(b0))
+    return Condition.stated(
         "start_in_W",
-        "the start x0 lies in W = {B + c >= 0} and Omega_beta",
-        "Theorem 2",
+        explain.start_in_obstacle(h_up, c, y0, where),
         False,
         "interval",
         value=float(h_up) + float(c),
         margin=float(h_up) + float(c),
-        detail=f"the start lies outside W: h(pi(x0)) <= {float(h_up):.6g} and c = "
-        f"{float(c):.6g}, so B(x0) + c <= h(pi(x0)) + c = {float(h_up) + float(c):.6g} < 0 "
-        f"whatever V(x0) is (pi(x0) = {y0}){where}; move the start out of the obstacle",
     )

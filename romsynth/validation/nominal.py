@@ -93,7 +93,7 @@ def _constants(problem: Problem, certificate: Certificate) -> dict[str, float] |
     values = {n: certificate.constant(n) for n in needed}
     if problem.start.point is None or any(v is None for v in values.values()):
         return None
-    if "P" not in certificate.matrices or problem.interface.black_box:
+    if certificate.matrices.P is None or problem.interface.black_box:
         return None
     if problem.interface.control is None:
         raise ValueError(
@@ -110,7 +110,7 @@ def _simulate(problem: Problem, certificate: Certificate, v: dict, horizon: floa
     from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
 
     expressions = tuple(c.expr for c in problem.certificate.error_coordinates)
-    P = np.array(certificate.matrices["P"]["rows"], dtype=float)
+    P = np.array(certificate.matrices.P.rows, dtype=float)
     monitor = certificate_monitor(
         problem, expressions, P, v["beta"], v["mu"], v["c"], certificate.V_polynomial()
     )

@@ -166,9 +166,9 @@ def _constant_twins(cert, certified: bool) -> list[tuple[str, str]]:
     return bad
 
 
-def _matrix_twins(cert) -> list[tuple[str, str]]:
+def _matrix_twins(matrices: dict) -> list[tuple[str, str]]:
     bad = []
-    for name, record in cert.matrices.items():
+    for name, record in matrices.items():
         if not isinstance(record, dict) or "rows" not in record:
             continue
         rows, exact = record.get("rows"), record.get("exact")
@@ -232,7 +232,7 @@ def check_twins(ck) -> None:
     """Every double beside an exact value is its nearest double; copies agree."""
     certified = ck.cert.status == "certified"
     bad = _constant_twins(ck.cert, certified)
-    bad += _matrix_twins(ck.cert)
+    bad += _matrix_twins(ck.records["matrices"])
     bad += _condition_twins(ck.cert, certified)
     for path, problem in bad:
         ck.record("exact_twin", False, problem, path)
@@ -498,7 +498,7 @@ def check_prose(ck, derived: list[float]) -> None:
         {
             "constants": [(q.value, q.exact, q.lower, q.ratio) for q in cert.constants],
             "conditions": [(c.value, c.margin, c.exact) for c in cert.conditions],
-            "matrices": cert.matrices,
+            "matrices": ck.records["matrices"],
         },
         pool,
     )

@@ -211,7 +211,7 @@ def _check_coordinate_record(ck: Session, model: SymbolicModel, dyn: Dynamics) -
         {"name": n, "expr": sp.sstr(e), "bound": None if b is None else sp.sstr(b)}
         for n, e, b in zip(dyn.names, dyn.T, dyn.bounds, strict=True)
     ]
-    theirs = [dict(c) for c in ck.cert.error_coordinates]
+    theirs = [dict(c) for c in ck.records["error_coordinates"]]
     ck.require(
         "error_coordinates",
         theirs == shown,
@@ -227,7 +227,7 @@ def _check_coordinate_record(ck: Session, model: SymbolicModel, dyn: Dynamics) -
     else:
         names = [f"{s.name}_dot" for s in r]
         names += [f.name for f in r_ff] if dyn.kind == "rdot_and_rff" else []
-    components = ck.cert.disturbance.get("components")
+    components = ck.records["disturbance"].get("components")
     ck.require(
         "disturbance_components",
         components == names,
@@ -253,10 +253,10 @@ def _compare_matrix(ck: Session, name: str, mine: sp.Matrix) -> None:
 
 def _check_disturbance(ck: Session, dyn: Dynamics) -> None:
     """The kind of w, and whether it vanishes (d = 0 proved), are the recorded ones."""
-    kind = ck.cert.disturbance.get("kind")
+    kind = ck.records["disturbance"].get("kind")
     ck.require("disturbance", kind == dyn.kind, f"w = {dyn.kind} (certificate: {kind})")
     said = "w = J_kappa d vanishes: d = 0 proved" if dyn.vanishes else "w does not vanish"
-    if ck.negative and "vanishes" not in ck.cert.disturbance:
+    if ck.negative and "vanishes" not in ck.records["disturbance"]:
         # certify records it with the bounds, after the stages a negative verdict can stop at
         ck.record(
             "w_vanishes",
@@ -264,7 +264,7 @@ def _check_disturbance(ck: Session, dyn: Dynamics) -> None:
             said + " (recomputed; not recorded by a run that stopped before the bounds)",
         )
         return
-    claimed = bool(ck.cert.disturbance.get("vanishes"))
+    claimed = bool(ck.records["disturbance"].get("vanishes"))
     ck.require(
         "w_vanishes",
         claimed == dyn.vanishes,

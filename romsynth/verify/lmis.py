@@ -297,7 +297,7 @@ def check_sos(ck: Session, dyn: Dynamics) -> fmpq_mat:
     P_sym = ck.matrix("P")
     ck.require("P_symmetric", P_sym == P_sym.T and P_sym.shape[0] == len(z), "P_low is symmetric")
     V = ck.polynomial(z)
-    sos = ck.cert.matrices.get("sos") or {}
+    sos = ck.records["matrices"].get("sos") or {}
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
     P = _sos_lyap1(ck, dyn, V, P_sym, sos, rho)
     _sos_lyap2(ck, dyn, V, sos, lam, gamma)

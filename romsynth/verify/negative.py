@@ -41,7 +41,7 @@ def run_negative(ck: Session) -> None:
         + (", ".join(c.key for c in failing) or "none (inconsistent)"),
     )
     keys = {c.key for c in failing}
-    if "linear_error_dynamics" in keys or "route" in keys or not ck.cert.matrices.get("A"):
+    if "linear_error_dynamics" in keys or "route" in keys or not ck.records["matrices"].get("A"):
         ck.record(
             "negative_scope",
             True,

@@ -45,7 +45,7 @@ def with_interface(ck: Session, problem):
     from romsynth.core.errors import ExpressionError
     from romsynth.spec.expressions import parse_expression
 
-    texts = ck.cert.interface.get("control")
+    texts = ck.records["interface"].get("control")
     if not isinstance(texts, list) or len(texts) != len(problem.fom.inputs):
         ck.require("interface", False, "the certificate does not state the synthesized interface")
     names = {s.name: s for s in problem.fom.states}
@@ -55,8 +55,7 @@ def with_interface(ck: Session, problem):
         control = sp.ImmutableMatrix([parse_expression(t, names) for t in texts])
     except ExpressionError as exc:
         ck.require("interface", False, f"the certificate's interface does not parse: {exc}")
-    ck.record(
-        "interface", True, f"synthesized ({ck.cert.interface.get('method')}): " + "; ".join(texts)
-    )
+    method = ck.records["interface"].get("method")
+    ck.record("interface", True, f"synthesized ({method}): " + "; ".join(texts))
     interface = dataclasses.replace(problem.interface, control=control)
     return dataclasses.replace(problem, interface=interface)

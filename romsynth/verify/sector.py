@@ -117,12 +117,12 @@ def row_certificate(ck: Session) -> bool:
     matrix ``L_rows`` or lyap2's multipliers ``taus``."""
     condition = ck.cert.condition("lyap2")
     taus = condition is not None and "taus" in condition.exact
-    return "L_rows" in ck.cert.matrices or taus
+    return "L_rows" in ck.records["matrices"] or taus
 
 
 def _claimed_rows(ck: Session, p: int, q: int) -> list[list[Fraction]]:
     """The exact p x (p + q) matrix L_rows of the certificate (z columns, then w columns)."""
-    rows = (ck.cert.matrices.get("L_rows") or {}).get("exact")
+    rows = (ck.records["matrices"].get("L_rows") or {}).get("exact")
     shape_ok = (
         isinstance(rows, list)
         and len(rows) == p

@@ -58,6 +58,9 @@ class Session:
 
     def __init__(self, cert: Certificate, raw: bytes, problem_path: str, progress) -> None:
         self.cert = cert
+        # verify re-checks the records as the file states them: JSON values, not the typed
+        # models the pipeline reads (each record is checked field by field, defensively)
+        self.records = cert.to_data()
         self.raw = raw
         self.problem_path = problem_path
         self.progress = progress
@@ -107,7 +110,7 @@ class Session:
 
     def matrix(self, name: str) -> sp.Matrix:
         """The certificate's exact matrix ``name`` (``matrices.<name>.exact``)."""
-        record = self.cert.matrices.get(name)
+        record = self.records["matrices"].get(name)
         if not record or "exact" not in record:
             self.require(f"matrix_{name}", False, f"the certificate has no exact matrix {name}")
         rows = record["exact"]
@@ -119,7 +122,7 @@ class Session:
 
     def polynomial(self, variables) -> sp.Poly:
         """V(z) from the certificate's monomials and exact coefficients (no text parsing)."""
-        record = self.cert.matrices.get("V") or {}
+        record = self.records["matrices"].get("V") or {}
         monomials, coefficients = record.get("monomials"), record.get("exact")
         ok = (
             isinstance(monomials, list)

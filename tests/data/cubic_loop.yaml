@@ -1,6 +1,6 @@
 # A scalar velocity loop with a cubic remainder: e = v - r obeys edot = -K e + e^3 - (rdot - r_ff).
 # On |e| <= b the sector bound is |e^3| <= b^2 |e|, so V = e^2 decays at the analytic local
-# rate 2 (K - b^2) = 3.5 (K = 2, b = 0.5). Used by tests/test_local_route.py.
+# rate 2 (K - b^2) = 3.5 (K = 2, b = 0.5). Used by tests/routes/test_local_route.py.
 name: cubic_loop
 parameters: {K: 2}
 fom:
