@@ -536,3 +536,14 @@ def fitted_beta(beta, iota_over_lambda) -> Words:
         "Definition 1",
         f"beta = {float(beta):.6g}, iota/lambda = {float(iota_over_lambda):.6g}",
     )
+
+
+def left_workspace(left: int, runs: int) -> str | None:
+    """The validation runs that left the workspace Y (the guarantee's scope), or None."""
+    if runs <= 0 or left <= 0:
+        return None
+    return (
+        f"{left} of {runs} simulated runs left the workspace Y and were stopped there: the "
+        "guarantee holds only while pi(x) stays in Y, so after leaving it the certificate "
+        "says nothing about those runs"
+    )

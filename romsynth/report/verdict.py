@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+from romsynth.certificate import explain
 from romsynth.certificate.digest import certificate_digest
 from romsynth.certificate.records import Certificate, Condition
 from romsynth.report.doc import Block, Box, Code, Details, Table, para
@@ -137,6 +138,7 @@ def verdict_box(inputs: ReportInputs) -> Box:
     blocks: list[Block] = [
         *_summary(cert),
         _guarantee(cert),
+        *_scope(cert),
         para(_soundness(cert)),
         para(
             "Problem ",
@@ -172,6 +174,13 @@ def verdict_box(inputs: ReportInputs) -> Box:
     blocks += [para("Report warning: ", w, kind="warning") for w in _warnings(inputs)]
     title = f"Verdict: {STATUS_WORDS.get(cert.status, cert.status)}"
     return Box(cert.status, title, tuple(blocks))
+
+
+def _scope(cert: Certificate) -> list[Block]:
+    """On the first screen: how many validation runs left Y (where the guarantee ends)."""
+    v = cert.validation
+    sentence = None if v is None else explain.left_workspace(v.left_workspace, v.runs)
+    return [] if sentence is None else [para("Scope: ", sentence, ".", kind="warning")]
 
 
 def _summary(cert: Certificate) -> list[Block]:

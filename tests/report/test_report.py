@@ -379,3 +379,31 @@ def test_a_constant_no_module_owns_cannot_be_made() -> None:
     """Every constant's name is one of the registry (romsynth.certificate.constants)."""
     with pytest.raises(KeyError, match="'A9' is not a certificate constant"):
         Quantity("A9", None, "sampled", "no sound bound")
+
+
+def _validation(runs: int, left: int) -> dict:
+    return {
+        "runs": runs, "horizon": 10.0, "worst_h_margin": 0.1, "worst_V_margin": 0.2,
+        "worst_B_margin": 0.1, "violations": [], "left_workspace": left,
+        "falsifier_evaluations": 0, "falsifier_worst": None, "seconds": 1.0,
+        "skipped": None, "notes": [],
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize(("runs", "left", "shown"), [(25, 22, True), (25, 0, False)])
+def test_runs_that_left_the_workspace_are_on_the_first_screen(
+    reports, tmp_path, runs, left, shown
+) -> None:
+    """The guarantee holds while pi(x) stays in Y: the verdict says how many runs left it."""
+    _, certificate, _, path = reports["double_integrator"]
+    cert = dataclasses.replace(certificate, validation=_validation(runs, left))
+    assert cert.validation.left_workspace == left  # typed on construction
+    copy = tmp_path / "report"
+    copy.mkdir()
+    (copy / "certificate.json").write_text(cert.to_json())
+    files = write_report(copy, problem_path=path)
+    html = files.html.read_text(encoding="utf-8")
+    verdict = html[html.index("Verdict:") : html.index("</section>", html.index("Verdict:"))]
+    sentence = f"{left} of {runs} simulated runs left the workspace Y"
+    assert (sentence in verdict) is shown
+    assert (sentence in files.markdown.read_text(encoding="utf-8")) is shown
