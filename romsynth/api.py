@@ -55,6 +55,7 @@ __all__ = [
     "load_problem",
     "schema",
     "simulate",
+    "validation_lines",
     "verify",
     "write_report",
 ]
@@ -143,6 +144,14 @@ class Inspection:
 
 
 # ------------------------------------------------------------------------------ loading
+def validation_lines(certificate: Certificate) -> list[str]:
+    """The lines about validation a reader must see beside the verdict (printed by the CLI):
+    skipped, the runs that left the workspace Y, or the runs and no violation."""
+    from romsynth.certificate.explain import validation_lines as lines
+
+    return lines(certificate.validation)
+
+
 def load_problem(path: str | Path) -> Problem:
     """Read, parse and validate a problem file.
 

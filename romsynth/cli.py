@@ -165,6 +165,8 @@ def _print_certificate(certificate, out) -> None:
         print(f"scope: {certificate.scope}")
     for note in certificate.notes:
         print(f"note: {note}")
+    for line in api.validation_lines(certificate):
+        print(line)
     for c in certificate.conditions:
         mark = "holds" if c.holds else "FAILS"
         print(f"  [{mark:5}] {c.key:22} {c.label:9} {c.detail}")

@@ -547,3 +547,22 @@ def left_workspace(left: int, runs: int) -> str | None:
         "guarantee holds only while pi(x) stays in Y, so after leaving it the certificate "
         "says nothing about those runs"
     )
+
+
+def validation_lines(validation) -> list[str]:
+    """What the validation record says a reader must see beside the verdict: a skipped
+    validation, the runs that left Y, or the runs and that none violated a bound."""
+    if validation is None:
+        return []
+    if validation.skipped:
+        return [f"validation skipped: {validation.skipped}"]
+    lines = []
+    left = left_workspace(validation.left_workspace, validation.runs)
+    if left is not None:
+        lines.append(f"warning: {left}")
+    if validation.runs > 0 and not validation.violations:
+        lines.append(
+            f"validation: {validation.runs} simulated runs, no violation beyond the tolerance "
+            "(evidence: it can refute, never prove)"
+        )
+    return lines
