@@ -77,14 +77,10 @@ class Setting:
         from romsynth.bounds import Box, inf, sup
         from romsynth.core import exact
 
-        p = self.problem
-        x0 = dict(zip(p.fom.states, p.start.point, strict=True))
-        r_sub = dict(zip(p.interface.reference, self.rom_filter.kappa, strict=True))
         y0 = self.start_y
-        box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
+        box = Box(tuple(self.problem.rom.states), tuple(y0), tuple(y0))
         out = []
-        for e in expressions:
-            zi = sp.sympify(e).subs(x0).subs(r_sub)
+        for zi in self._at_start(expressions):
             hi = sup(zi, box, quantity="z0", time_limit=2.0).rigorous
             lo = inf(zi, box, quantity="z0", time_limit=2.0).rigorous
             if hi is None or lo is None:
@@ -94,10 +90,14 @@ class Setting:
 
     def start_z0(self) -> sp.ImmutableMatrix:
         """z0 = T(x0, kappa(pi(x0))) as expressions in y (evaluated at pi(x0) by the bounder)."""
+        return sp.ImmutableMatrix(self._at_start(self.dynamics.expressions))
+
+    def _at_start(self, expressions) -> list[sp.Expr]:
+        """Each expression at x = x0, r = kappa(y) (still in y: the bounder takes y = pi(x0))."""
         p = self.problem
         x0 = dict(zip(p.fom.states, p.start.point, strict=True))
         r_sub = dict(zip(p.interface.reference, self.rom_filter.kappa, strict=True))
-        return sp.ImmutableMatrix([e.subs(x0).subs(r_sub) for e in self.dynamics.expressions])
+        return [sp.sympify(e).subs(x0).subs(r_sub) for e in expressions]
 
     @functools.cached_property
     def delta_on_z(self):

@@ -364,7 +364,7 @@ def test_constant_without_value_is_printed_as_absent(reports, tmp_path):
 def test_reads_what_certify_writes(reports, tmp_path):
     """The data contract against the writer certify uses
     (romsynth.validation.nominal.write_nominal)."""
-    artifacts = pytest.importorskip("romsynth.validation.nominal")
+    from romsynth.validation import nominal as artifacts
     folder, certificate, _, path = reports["double_integrator"]
     copy = tmp_path / "report"
     copy.mkdir()

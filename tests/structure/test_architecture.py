@@ -218,23 +218,7 @@ def test_the_stage_graph_has_no_cycle() -> None:
     assert cycle is None, f"cycle {' -> '.join(cycle)}, through: {_witnesses(cycle)}"
 
 
-# Known upward imports, stage -> "file:line imports module": each such stage's test is an
-# expected failure (strict: it fails once fixed, so the entry must then go). Empty today: the
-# emit -> pipeline and validation -> pipeline imports (pipeline.sweep.cert_problem) are gone.
-_TODAY_UPWARD: dict[str, str] = {}
-
-
-def _stage_params() -> list:
-    params = []
-    for stage in (*STAGE_ORDER, VERIFY):
-        marks = ()
-        if stage in _TODAY_UPWARD:
-            marks = pytest.mark.xfail(strict=True, reason="upward: " + _TODAY_UPWARD[stage])
-        params.append(pytest.param(stage, marks=marks, id=stage))
-    return params
-
-
-@pytest.mark.parametrize("stage", _stage_params())
+@pytest.mark.parametrize("stage", (*STAGE_ORDER, VERIFY))
 def test_no_upward_import(stage: str) -> None:
     bad = [
         str(i)
