@@ -405,8 +405,9 @@ class _Builder:
         rom = self.build_rom(x, y, v)
         safety = self.build_safety(y, len(v))
         interface = self.build_interface(x, u, r, r_ff, len(v))
-        start = self.build_start(len(x))
+        start = self.build_start(len(x), len(y))
         certificate = self.build_certificate(x, y, r, r_ff or (), z)
+        units = self.build_units(x, y)
         return Problem(
             name=spec.name,
             description=spec.description,
@@ -418,6 +419,7 @@ class _Builder:
             interface=interface,
             start=start,
             certificate=certificate,
+            units=units,
         )
 
     def build_parameters(self) -> tuple[tuple[str, sp.Expr], ...]:
@@ -554,15 +556,21 @@ class _Builder:
                 "callable named on the command line) or 'synthesize' (romsynth builds it)"
                 + (f"; got {', '.join(given)}" if given else ""),
             )
+        period = None
+        if section.sample_time is not None:
+            period = self.constant(section.sample_time, ("interface", "sample_time"), positive=True)
         if section.black_box is not None:
-            return InterfaceSpec(r, r_ff, None, True, section.black_box.description)
+            return InterfaceSpec(
+                r, r_ff, None, True, section.black_box.description, sample_time=period
+            )
         if section.synthesize is not None:
-            return InterfaceSpec(r, r_ff, None, False, "", self.build_synthesis(len(u), len(r)))
+            synthesis = self.build_synthesis(len(u), len(r))
+            return InterfaceSpec(r, r_ff, None, False, "", synthesis, period)
         allowed = x + r + (r_ff or ())
         control = self.vector(
             section.control, ("interface", "control"), len(u), allowed, "k(x, r, r_ff)"
         )
-        return InterfaceSpec(r, r_ff, control, False)
+        return InterfaceSpec(r, r_ff, control, False, sample_time=period)
 
     def build_synthesis(self, inputs: int, m: int) -> SynthesisRequest:
         section = self.spec.interface.synthesize
@@ -611,10 +619,11 @@ class _Builder:
         size = len(raw)
         return self.matrix(raw, path, (size, size), (), "a weight")
 
-    def build_start(self, n: int) -> StartSpec:
+    def build_start(self, n: int, rom_n: int) -> StartSpec:
         start = self.spec.start
         if (start.point is None) == (start.box is None):
             raise self.fail(("start",), "declare exactly one of 'point' or 'box'")
+        goal, tolerance = self.build_goal(rom_n)
         if start.point is not None:
             if len(start.point) != n:
                 raise self.fail(
@@ -624,7 +633,7 @@ class _Builder:
             point = tuple(
                 self.constant(t, ("start", "point", i)) for i, t in enumerate(start.point)
             )
-            return StartSpec(point, None)
+            return StartSpec(point, None, goal, tolerance)
         if len(start.box) != n:
             raise self.fail(
                 ("start", "box"), f"expected {n} intervals (the FOM state), got {len(start.box)}"
@@ -633,7 +642,37 @@ class _Builder:
             self.interval(pair, ("start", "box", i), strict=False)
             for i, pair in enumerate(start.box)
         )
-        return StartSpec(None, box)
+        return StartSpec(None, box, goal, tolerance)
+
+    def build_goal(self, rom_n: int) -> tuple[tuple[sp.Expr, ...] | None, sp.Expr | None]:
+        """start.goal (a ROM point, one constant per ROM state) and its tolerance."""
+        start = self.spec.start
+        tolerance = None
+        if start.goal_tolerance is not None:
+            if start.goal is None:
+                raise self.fail(("start", "goal_tolerance"), "given without 'goal'")
+            tolerance = self.constant(
+                start.goal_tolerance, ("start", "goal_tolerance"), positive=True
+            )
+        if start.goal is None:
+            return None, None
+        if len(start.goal) != rom_n:
+            raise self.fail(
+                ("start", "goal"),
+                f"expected {rom_n} values (a point of the ROM state y), got {len(start.goal)}",
+            )
+        goal = tuple(self.constant(t, ("start", "goal", i)) for i, t in enumerate(start.goal))
+        return goal, tolerance
+
+    def build_units(self, x: tuple, y: tuple) -> tuple[tuple[str, str], ...]:
+        """units: the time 't' or a FOM/ROM state name -> a short unit text."""
+        known = ["t"] + [s.name for s in x + y]
+        for name in self.spec.units:
+            if name not in known:
+                raise self.fail(
+                    ("units", name), f"expected 't' or a state name ({', '.join(known)})"
+                )
+        return tuple(self.spec.units.items())
 
     def interval(
         self, pair: Sequence[str], path: FieldPath, strict: bool

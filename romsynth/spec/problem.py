@@ -143,6 +143,7 @@ class InterfaceSpec:
     black_box: bool
     description: str = ""
     synthesis: SynthesisRequest | None = None
+    sample_time: sp.Expr | None = None
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,8 @@ class StartSpec:
 
     point: tuple[sp.Expr, ...] | None
     box: tuple[tuple[sp.Expr, sp.Expr], ...] | None
+    goal: tuple[sp.Expr, ...] | None = None
+    goal_tolerance: sp.Expr | None = None
 
 
 @dataclass(frozen=True)
@@ -201,3 +204,8 @@ class Problem:
     interface: InterfaceSpec
     start: StartSpec
     certificate: CertificateSpec
+    units: tuple[tuple[str, str], ...] = ()
+
+    def unit(self, name: str) -> str | None:
+        """The declared unit of ``name`` (``t`` or a state), or None."""
+        return dict(self.units).get(name)

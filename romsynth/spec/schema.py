@@ -50,6 +50,7 @@ Vector = list[Expr] | Expr
 MatrixRows = list[list[Expr]] | Expr
 """A matrix: a list of rows (each a list of expressions), or one matrix-valued expression."""
 Interval = Annotated[list[Expr], Field(min_length=2, max_length=2)]
+UnitText = Annotated[str, Field(pattern=r"^[A-Za-z0-9/^*. ()%-]{1,16}$")]
 
 FILTER_KINDS = ("qp", "softplus", "gaussian", "sontag", "half_sontag")
 ROUTES = ("lmi", "local", "sos", "empirical")
@@ -162,6 +163,12 @@ class InterfaceSection(_Strict):
     )
     black_box: BlackBoxSection | None = None
     synthesize: SynthesizeSection | None = None
+    sample_time: Expr | None = Field(
+        default=None,
+        description="the period (s) at which the controller runs on the robot; validation then "
+        "also simulates the emitted controller under zero-order hold at this period (sampled "
+        "evidence: the certificate itself is continuous-time)",
+    )
 
 
 class StartSection(_Strict):
@@ -169,6 +176,15 @@ class StartSection(_Strict):
 
     point: list[Expr] | None = None
     box: list[Interval] | None = None
+    goal: list[Expr] | None = Field(
+        default=None,
+        description="the ROM point y the desired controller steers to; the nominal run from "
+        "'point' is checked to reach it inside the workspace Y",
+    )
+    goal_tolerance: Expr | None = Field(
+        default=None,
+        description="distance to the goal counted as reached (default: 2% of the diagonal of Y)",
+    )
 
 
 class ErrorCoordinateEntry(_Strict):
@@ -246,3 +262,8 @@ class ProblemFile(_Strict):
     interface: InterfaceSection
     start: StartSection
     certificate: CertificateSection
+    units: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$")], UnitText] = Field(
+        default_factory=dict,
+        description="units of the time 't' and of FOM or ROM state names, for the report's axes "
+        "(e.g. {t: s, y1: m, vx: m/s})",
+    )
