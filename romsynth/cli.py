@@ -158,7 +158,8 @@ def _load_callable(spec: str):
 
 
 def _print_certificate(certificate, out) -> None:
-    print(f"{certificate.problem}: {certificate.status.upper()}")
+    level = "" if certificate.strength is None else f" ({certificate.strength.level})"
+    print(f"{certificate.problem}: {certificate.status.upper()}{level}")
     print(certificate.summary)
     print(f"guarantee: {certificate.guarantee}")
     if certificate.status in ("certified", "empirical"):

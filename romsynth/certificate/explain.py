@@ -15,21 +15,16 @@ from fractions import Fraction
 import sympy as sp
 
 __all__ = [
-    "SCOPE",
+    "SCOPE_INVARIANT",
+    "SCOPE_WHILE_IN_Y",
     "SHOWN_DIGITS",
     "round_up",
     "round_down",
     "guarantee_sentence",
-    "obstacle_scales",
     "certificate_notes",
     "Words",
 ]
 
-#: The scope of Theorem 2's conclusion, as every certified certificate states it.
-SCOPE = (
-    "for every start state in W = {B + c >= 0} intersected with Omega_beta, for as long as "
-    "pi(x(t)) stays in the workspace box Y"
-)
 
 #: Significant digits of a number shown in a sentence.
 SHOWN_DIGITS = 6
@@ -75,35 +70,10 @@ def guarantee_sentence(c: Fraction) -> str:
     return f"h(pi(x(t))) >= -{_shown(round_up(c))} for all t >= 0"
 
 
-def obstacle_scales(problem) -> list[Fraction]:
-    """-min h_i over the plane for quadratic disc-like constraints (h = ||y - o||^2 - r^2):
-    r^2, exact."""
-    out = []
-    states = problem.rom.states
-    for con in problem.safety.constraints:
-        if not con.h.is_polynomial(*states) or sp.Poly(con.h, *states).total_degree() != 2:
-            continue
-        grad = [sp.diff(con.h, s) for s in states]
-        solution = sp.solve(grad, states, dict=True)
-        if solution:
-            value = sp.nsimplify(con.h.subs(solution[0]))
-            if value.is_Rational and value < 0:
-                out.append(Fraction(int(-value.p), int(value.q)))
-    return out
-
-
 def certificate_notes(problem, undercut: Fraction | float, c: Fraction) -> tuple[str, ...]:
-    """The warnings of a certified certificate: a weak inflation, a combined barrier."""
+    """The notes of a certificate: a combined barrier (its strength is the ``strength``
+    record, against each constraint's depth over Y)."""
     notes = []
-    scales = obstacle_scales(problem)
-    if c > 0 and scales:
-        smallest = min(scales)
-        if c >= smallest / 2:
-            notes.append(
-                f"weak certificate: the inflation c = {_shown(round_up(c))} is at least half of "
-                f"the smallest obstacle scale r_o^2 = {_shown(smallest)}: the guarantee allows "
-                "deep penetration"
-            )
     if len(problem.safety.constraints) > 1:
         notes.append(
             "several constraints are combined by log-sum-exp; the guarantee is on the "
@@ -374,17 +344,21 @@ def error_dynamics(form: str, names, w_kind: str, phi_text: str | None) -> Words
 
 
 def decay_above_alpha(top: float, alpha: float, eig: float) -> Words:
-    """The fastest certifiable decay does not exceed alpha (the failure's words)."""
+    """The fastest decay this route's V can have does not exceed alpha (the failure's words:
+    a limit of the route's form of V, not a theorem about the problem)."""
     if eig >= 0:
         detail = (
-            f"the tracking loop is not stable: max Re eig(A) = {eig:.6g} >= 0, so no "
-            "simulation function of this form exists; fix the interface gains"
+            f"the tracking loop's linear part is not stable: max Re eig(A) = {eig:.6g} >= 0, "
+            "so no quadratic V = z'Pz decays along it; stabilising interface gains would "
+            "change that"
         )
     else:
         detail = (
-            f"the fastest certifiable decay -2 max Re eig(A) = {top:.6g} does not exceed "
-            f"alpha = {alpha:.6g}: the gain condition lambda >= alpha + eps mu/(4 rho) cannot "
-            "hold; lower alpha or speed up the tracking loop"
+            f"with this route's V = z'Pz and a constant decay rate, lambda is at most "
+            f"-2 max Re eig(A) = {top:.6g}, which does not exceed alpha = {alpha:.6g}, so the "
+            "gain condition lambda >= alpha + eps mu/(4 rho) is beyond this route's reach; "
+            "Theorem 2 with D = Omega_beta also allows trading decay for offset, which this "
+            "route does not try; lower alpha or speed up the tracking loop to certify here"
         )
     return Words(
         "the tracking loop decays faster than alpha (lambda in (alpha, -2 max Re eig A))",
@@ -549,6 +523,30 @@ def left_workspace(left: int, runs: int) -> str | None:
     )
 
 
+def nominal_line(nominal) -> str | None:
+    """Where the nominal run went: left Y, reached its goal, or ended short of it."""
+    if nominal is None:
+        return None
+    if nominal.left_workspace:
+        return (
+            f"the nominal run left the workspace Y at t = {nominal.left_at:.4g} s (at y = "
+            f"{_point(nominal.end)}): the guarantee says nothing after that"
+        )
+    if nominal.reached_goal:
+        return f"the nominal run reached its goal inside Y at t = {nominal.reached_at:.4g} s"
+    if nominal.goal is not None:
+        return (
+            f"the nominal run stayed in Y but ended {nominal.goal_distance:.4g} from its goal "
+            f"{_point(nominal.goal)} after {nominal.horizon:.4g} s (tolerance "
+            f"{nominal.goal_tolerance:.4g})"
+        )
+    return f"the nominal run stayed in Y for {nominal.horizon:.4g} s (no goal declared)"
+
+
+def _point(values) -> str:
+    return "(" + ", ".join(f"{float(v):.4g}" for v in values) + ")"
+
+
 def validation_lines(validation) -> list[str]:
     """What the validation record says a reader must see beside the verdict: a skipped
     validation, the runs that left Y, or the runs and that none violated a bound."""
@@ -557,6 +555,10 @@ def validation_lines(validation) -> list[str]:
     if validation.skipped:
         return [f"validation skipped: {validation.skipped}"]
     lines = []
+    nominal = nominal_line(validation.nominal)
+    if nominal is not None:
+        warn = validation.nominal.left_workspace or validation.nominal.reached_goal is False
+        lines.append(("warning: " if warn else "") + nominal)
     left = left_workspace(validation.left_workspace, validation.runs)
     if left is not None:
         lines.append(f"warning: {left}")
@@ -566,3 +568,139 @@ def validation_lines(validation) -> list[str]:
             "(evidence: it can refute, never prove)"
         )
     return lines
+
+
+# ------------------------------------------------------------- scope, strength, the verdict
+#: The scope when Y is not proved invariant (the reason follows in parentheses).
+SCOPE_WHILE_IN_Y = (
+    "for every start state in W = {B + c >= 0} intersected with Omega_beta, for as long as "
+    "pi(x(t)) stays in the workspace box Y"
+)
+
+#: The scope when the first-exit argument proves that pi(x(t)) never leaves Y.
+SCOPE_INVARIANT = (
+    "for every start state in W = {B + c >= 0} intersected with Omega_beta, for all t >= 0: "
+    "pi(x(t)) never leaves the workspace box Y (the combined h is below -c on the boundary "
+    "of Y, proved by interval arithmetic; first-exit argument)"
+)
+
+
+def _minus_c(c) -> str:
+    """'-c = -X' (c rounded up), or '0' when c = 0."""
+    c = Fraction(c)
+    return "0 (c = 0)" if c == 0 else f"-c = -{_shown(round_up(c))}"
+
+
+def _face(face) -> str:
+    return f"{face.name} = {float(face.value):.6g}"
+
+
+def scope_sentence(invariance) -> str:
+    """The guarantee's scope: for all time when Y is proved invariant, else while pi(x) is
+    in Y, with the face and the numbers that kept the proof from closing."""
+    if invariance is None:
+        return SCOPE_WHILE_IN_Y
+    if invariance.proved:
+        return SCOPE_INVARIANT
+    worst = invariance.worst
+    bound = "could not be bounded" if worst.sup_h is None else f"reaches up to {worst.sup_h:.6g}"
+    return (
+        f"{SCOPE_WHILE_IN_Y} (not proved to stay in Y: on the face {_face(worst)} the combined "
+        f"h {bound}, not below {_minus_c(invariance.c)}; constraints that make h "
+        "negative on the boundary of Y, such as its faces a margin inside Y, would prove it)"
+    )
+
+
+def workspace_invariance(invariance) -> Words:
+    """sup of the combined h over every face of Y is below -c (first-exit argument)."""
+    worst = invariance.worst
+    return Words(
+        "pi(x(t)) never leaves the workspace Y: the combined h is below -c on its boundary",
+        "Theorem 2 (its bounds hold on Y) and a first-exit-time argument",
+        f"largest interval bound of h over the {len(invariance.faces)} faces of Y: "
+        f"{worst.sup_h:.6g} (face {_face(worst)}) < {_minus_c(invariance.c)}; at "
+        "a first exit from Y the guarantee would still hold there, which h < -c forbids",
+    )
+
+
+def _depth_text(d) -> str:
+    return f"'{d.name}', depth {float(d.depth_lower):.6g}"
+
+
+def _clearance_text(d) -> str:
+    k = d.clearance
+    if k is None:
+        return ""
+    if k.clearance_radius is None:
+        return f"; c reaches the centre of '{d.name}' (radius {k.radius:.6g})"
+    return f"; '{d.name}' keeps a clearance radius {k.clearance_radius:.6g} of its {k.radius:.6g}"
+
+
+def strength_clause(strength) -> str:
+    """The strength level and the numbers behind it, for the status sentence."""
+    level, c = strength.level, _shown(round_up(Fraction(strength.c)))
+    deep = [d for d in strength.constraints if d.depth_lower > 0]
+    if level == "vacuous":
+        top = max(strength.constraints, key=lambda d: d.depth_lower)
+        return (
+            f"vacuous: c = {c} is at least the depth of every constraint over Y (the deepest "
+            f"is {_depth_text(top)}), so h >= -c holds on all of Y and the guarantee says "
+            "nothing"
+        )
+    if level == "weak":
+        hit = min(deep, key=lambda d: d.depth_lower)
+        return (
+            f"weak: c = {c} is at least half the depth of constraint {_depth_text(hit)} over "
+            f"Y{_clearance_text(hit)}"
+        )
+    low = min(deep, key=lambda d: d.depth_lower)
+    if Fraction(strength.c) == 0:
+        return (
+            f"strong: no inflation, c = 0, and every constraint reaches below 0 in Y (the "
+            f"shallowest is {_depth_text(low)})"
+        )
+    return (
+        f"strong: c = {c} is below half the depth over Y of every constraint (the shallowest "
+        f"is {_depth_text(low)}){_clearance_text(low)}"
+    )
+
+
+def _outside_y(validation, invariant: bool) -> str:
+    """The sentence on runs that left Y (never when Y is proved invariant)."""
+    if invariant or validation is None or validation.runs <= 0:
+        return ""
+    nominal = validation.nominal
+    left = validation.left_workspace
+    if nominal is not None and nominal.left_workspace:
+        return (
+            f" The nominal run left the workspace Y at t = {nominal.left_at:.4g} s and "
+            f"{left} of {validation.runs} validation runs left it: after leaving Y the "
+            "guarantee says nothing."
+        )
+    if left:
+        return (
+            f" {left} of {validation.runs} simulated runs left the workspace Y, after which "
+            "the guarantee says nothing."
+        )
+    return ""
+
+
+def certified_sentence(strength, validation, invariant: bool) -> str:
+    """The status sentence of a certified certificate: strength first, then the proof, then
+    what the simulations saw of the scope."""
+    head = "Certified" if strength is None else f"Certified ({strength_clause(strength)})"
+    return (
+        f"{head}. Every condition holds and was proved (symbolic, exact check of the solver's "
+        "answer, or interval arithmetic)." + _outside_y(validation, invariant)
+    )
+
+
+def not_certified_sentence(route: str, failing, sampled) -> str:
+    """A negative verdict: what this route could not establish, never a theorem about the
+    problem."""
+    parts = []
+    if failing:
+        parts.append("; ".join(f"{c.title} fails ({c.detail})" for c in failing))
+    if sampled:
+        parts.append("only sampled, not proved: " + ", ".join(c.title for c in sampled))
+    return f"Not certified by route {route}, because: " + " | ".join(parts) + "."

@@ -57,6 +57,7 @@ from romsynth.certificate.subrecords import (
     Rational,
     RationalList,
     Sha256,
+    StrengthRecord,
     StrictModel,
     SweepEntry,
     ValidationRecord,
@@ -169,6 +170,7 @@ class CertificateModel(StrictModel):
     validation: or_empty(ValidationRecord) = advisory_field(
         "simulation evidence; verify does not simulate", default=...
     )
+    strength: or_empty(StrengthRecord)
     code: or_empty(CodeRecord)
     sweep: list[SweepEntry] = advisory_field(
         "the solver's answers at each trial lambda: advice, only the exact check decides",

@@ -29,6 +29,7 @@ from romsynth.certificate.subrecords import (
     ErrorCoordinate,
     InterfaceRecord,
     Matrices,
+    StrengthRecord,
     SweepEntry,
     ValidationRecord,
     dump,
@@ -47,7 +48,7 @@ __all__ = [
     "rational_text",
 ]
 
-SCHEMA_VERSION = "2.0"  # read strictly by romsynth.certificate.reader
+SCHEMA_VERSION = "2.1"  # read strictly by romsynth.certificate.reader
 LABELS = ("symbolic", "sdp+check", "interval", "empirical", "sampled")
 PROOF_LABELS = frozenset({"symbolic", "sdp+check", "interval"})
 STATUSES = ("certified", "empirical", "not_certified", "refuted")
@@ -160,25 +161,31 @@ def status_of(conditions: tuple[Condition, ...], refuted: bool = False) -> str:
     return "certified"
 
 
-def status_sentence(status: str, conditions: tuple[Condition, ...]) -> str:
-    """The status in one human sentence."""
+def status_sentence(
+    status: str,
+    conditions: tuple[Condition, ...],
+    route: str = "",
+    strength=None,
+    validation=None,
+) -> str:
+    """The status in one human sentence (a certified one with its strength and what the
+    validation runs saw of the workspace; a negative one naming the route)."""
+    from romsynth.certificate import explain
+
     failing = [c for c in conditions if not c.holds]
     sampled = [c for c in conditions if c.holds and c.label == "sampled"]
     if status == "certified":
-        return (
-            "Certified: every condition holds and was proved (symbolic, exact check of the "
-            "solver's answer, or interval arithmetic)."
-        )
+        invariant = any(c.key == "workspace_invariance" and c.holds for c in conditions)
+        return explain.certified_sentence(strength, validation, invariant)
     if status == "empirical":
         return "Empirical: every condition holds, but some rest on simulation evidence, not proof."
     if status == "refuted":
         return "Refuted: a simulation of the closed loop violated the certified guarantee."
-    parts = []
-    if failing:
-        parts.append("fails: " + "; ".join(f"{c.title} ({c.detail})" for c in failing))
-    if sampled:
-        parts.append("only sampled, not proved: " + ", ".join(c.title for c in sampled))
-    return "Not certified: " + " | ".join(parts) + "."
+    return explain.not_certified_sentence(route, failing, sampled)
+
+
+#: The certificate's fields that are typed sub-records (dumped as JSON objects).
+_SUBRECORDS = ("matrices", "interface", "disturbance", "validation", "strength", "code")
 
 
 @dataclass(frozen=True)
@@ -200,6 +207,7 @@ class Certificate:
     disturbance: DisturbanceRecord | None = None  # None: not derived (JSON {})
     interface: InterfaceRecord = field(default_factory=lambda: InterfaceRecord(method="declared"))
     validation: ValidationRecord | None = None  # None: not validated (JSON {})
+    strength: StrengthRecord | None = None  # None: no inflation concluded (JSON {})
     code: CodeRecord | None = None  # None: no code emitted (JSON {})
     sweep: tuple[SweepEntry, ...] = ()
     notes: tuple[str, ...] = ()
@@ -221,6 +229,7 @@ class Certificate:
         for name, model in (
             ("disturbance", DisturbanceRecord),
             ("validation", ValidationRecord),
+            ("strength", StrengthRecord),
             ("code", CodeRecord),
         ):
             value = getattr(self, name)
@@ -255,7 +264,7 @@ class Certificate:
                 value = [asdict(v) for v in value]
             elif f.name in ("error_coordinates", "sweep"):
                 value = [dump(v) for v in value]
-            elif f.name in ("matrices", "interface", "disturbance", "validation", "code"):
+            elif f.name in _SUBRECORDS:
                 value = dump(value)
             elif isinstance(value, tuple):
                 value = list(value)

@@ -45,6 +45,11 @@ __all__ = [
     "InterfaceRecord",
     "Matrices",
     "MatrixRecord",
+    "ClearanceRecord",
+    "DepthRecord",
+    "StrengthRecord",
+    "NominalRecord",
+    "SampledRecord",
     "PolynomialRecord",
     "SosRecord",
     "SweepEntry",
@@ -234,6 +239,35 @@ class ViolationRecord(StrictModel):
     tolerance: float
 
 
+class NominalRecord(StrictModel):
+    """The nominal run from ``start.point`` (evidence): where it went, whether it left Y and
+    whether it reached ``start.goal``."""
+
+    horizon: float
+    left_workspace: bool
+    left_at: float | None  # time (s) pi(x) first left Y; None when it stayed
+    end: list[float]  # pi(x) at the end of the run (or where it left Y)
+    goal: list[float] | None
+    goal_tolerance: float | None
+    goal_distance: float | None  # ||pi(x(end)) - goal||; None without a goal
+    reached_goal: bool | None  # within goal_tolerance, inside Y; None without a goal
+    reached_at: float | None  # first time within goal_tolerance
+
+
+class SampledRecord(StrictModel):
+    """Validation of the emitted controller under zero-order hold at ``sample_time`` (sampled
+    evidence about the sampled loop; the certificate itself is continuous-time)."""
+
+    sample_time: float
+    runs: int
+    worst_h_margin: float | None
+    worst_V_margin: float | None
+    worst_B_margin: float | None
+    violations: list[ViolationRecord]
+    left_workspace: int
+    seconds: float
+
+
 class ValidationRecord(StrictModel):
     """Validation by simulation (romsynth.validation.runs.Validation)."""
 
@@ -249,6 +283,44 @@ class ValidationRecord(StrictModel):
     seconds: float
     skipped: str | None
     notes: list[str]
+    nominal: NominalRecord | None = None
+    sampled: SampledRecord | None = None
+
+
+class ClearanceRecord(StrictModel):
+    """A constraint of a known shape: a disc/ball a||y - o||^2 - k or a distance ||y - o|| - r,
+    its radius and the radius the guarantee keeps at c (rounded down; None: c reaches the
+    centre)."""
+
+    shape: Literal["disc", "distance"]
+    centre: list[float]
+    radius: float
+    clearance_radius: float | None
+
+
+class DepthRecord(StrictModel):
+    """How far below zero one constraint goes in Y: depth_lower <= -min_Y h_i <= depth_upper.
+
+    ``depth_lower`` is -h_i(witness) rounded down (an interval upper bound of h_i at the exact
+    point ``witness`` of Y); ``depth_upper`` is minus an interval lower bound of min_Y h_i.
+    """
+
+    name: str
+    depth_lower: float
+    depth_upper: float | None
+    witness: list[Rational]
+    clearance: ClearanceRecord | None
+
+
+class StrengthRecord(StrictModel):
+    """What the guarantee h >= -c is worth against each constraint's depth over Y
+    (romsynth.theorem.scope): ``vacuous`` when c >= depth_lower_i for every i, ``weak`` when
+    c >= weak_fraction x depth_lower_i for some i with a positive depth, else ``strong``."""
+
+    level: Literal["strong", "weak", "vacuous"]
+    c: float
+    weak_fraction: float
+    constraints: list[DepthRecord]
 
 
 class SweepEntry(StrictModel):

@@ -22,7 +22,8 @@ interface record), ``model`` (:class:`~romsynth.model.symbolic.SymbolicModel`),
 :class:`~romsynth.routes.protocol.Route`), ``dynamics`` (the error dynamics),
 ``sector``, ``candidates`` (the checked answers of the lambda sweep),
 ``theorem`` (:class:`~romsynth.theorem.search.TheoremResult`: the chosen simulation
-function, bounds, beta, mu, c), and after certification ``validation`` and ``code``.
+function, bounds, beta, mu, c), ``scope`` (:class:`~romsynth.theorem.stage.ScopeResult`:
+invariance of Y and the strength), and after certification ``validation`` and ``code``.
 """
 
 from __future__ import annotations
@@ -92,6 +93,7 @@ PRODUCTS = (
     "sector",
     "candidates",
     "theorem",
+    "scope",
     "validation",
     "code",
 )
@@ -120,6 +122,7 @@ class Context:
     sector: Any = None
     candidates: Any = None
     theorem: Any = None
+    scope: Any = None
     validation: Any = None
     code: Any = None
     conditions: tuple[Any, ...] = ()  # certificate Conditions

@@ -21,11 +21,13 @@ import sympy as sp
 from romsynth import __version__
 from romsynth.certificate import explain
 from romsynth.certificate.records import Certificate, status_of, status_sentence
+from romsynth.certificate.subrecords import StrengthRecord, ValidationRecord, typed
 from romsynth.core.stage import CertifyOptions, Context, run_chain
 from romsynth.pipeline.stages import SHARED_STAGES
 from romsynth.routes.protocol import matrix_record
 from romsynth.spec.problem import Problem
 from romsynth.theorem.setting import w_vanishes
+from romsynth.theorem.stage import ScopeStage
 
 __all__ = ["CertifyOptions", "CertifyRun", "Progress", "certify", "certify_run", "validate_run"]
 
@@ -79,6 +81,8 @@ def certify_run(
     ctx = run_chain(SHARED_STAGES, ctx)
     if ctx.route is not None and not ctx.failed:
         ctx = run_chain(ctx.route.stages(), ctx)
+    if not ctx.failed and ctx.constant("c") is not None and ctx.constant("c").exact:
+        ctx = run_chain((ScopeStage(),), ctx)
     return CertifyRun(_certificate(ctx), ctx)
 
 
@@ -136,7 +140,16 @@ def _validated(ctx: Context, certificate: Certificate) -> Certificate:
             f"beta - V {result.worst_V_margin:.4g}, B + c {result.worst_B_margin:.4g}; "
             f"falsifier {result.falsifier_evaluations} runs, no violation"
         )
+    record["nominal"] = _nominal(ctx)
     changes: dict[str, object] = {"validation": record}
+    if not result.refuted:
+        changes["summary"] = status_sentence(
+            certificate.status,
+            certificate.conditions,
+            certificate.route,
+            certificate.strength,
+            typed(ValidationRecord, record),
+        )
     if result.refuted:
         v = result.violations[0]
         changes.update(
@@ -151,6 +164,18 @@ def _validated(ctx: Context, certificate: Certificate) -> Certificate:
     return dataclasses.replace(certificate, **changes)
 
 
+def _nominal(ctx: Context) -> dict | None:
+    """The nominal run's record (``validation.nominal``; black-box interfaces included)."""
+    from romsynth.simulation.closed_loop import build_closed_loop
+    from romsynth.validation.goal import nominal_record
+
+    if ctx.problem.start.point is None:
+        return None
+    ctx.stage("validation: the nominal run from the start point")
+    loop = build_closed_loop(ctx.problem, ctx.rom_filter, ctx.black_box)
+    return nominal_record(ctx.problem, loop, ctx.options.validation_horizon)
+
+
 # --------------------------------------------------------------------- the certificate
 def _certificate(ctx: Context) -> Certificate:
     """The certificate from the context's products and records."""
@@ -158,15 +183,18 @@ def _certificate(ctx: Context) -> Certificate:
     status = status_of(conditions)
     p = ctx.problem
     records = None if ctx.theorem is None else ctx.theorem.records
+    strength = None if ctx.scope is None else ctx.scope.strength.record()
+    invariance = None if ctx.scope is None else ctx.scope.invariance
     return Certificate(
         problem=p.name,
         problem_file=p.source.path,
         problem_sha256=p.source.sha256,
         route=p.certificate.route,
         status=status,
-        summary=status_sentence(status, conditions),
+        summary=status_sentence(status, conditions, p.certificate.route, _typed_strength(strength)),
         guarantee=_guarantee(records, status),
-        scope=explain.SCOPE,
+        scope=explain.scope_sentence(invariance),
+        strength=strength,
         conditions=conditions,
         constants=tuple(ctx.constants),
         matrices=_matrices(ctx),
@@ -178,6 +206,10 @@ def _certificate(ctx: Context) -> Certificate:
         versions=_versions(),
         command=ctx.options.command,
     )
+
+
+def _typed_strength(strength):
+    return None if strength is None else typed(StrengthRecord, strength)
 
 
 def _guarantee(records, status: str) -> str:

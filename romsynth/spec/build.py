@@ -624,6 +624,11 @@ class _Builder:
         if (start.point is None) == (start.box is None):
             raise self.fail(("start",), "declare exactly one of 'point' or 'box'")
         goal, tolerance = self.build_goal(rom_n)
+        horizon = None
+        if start.horizon is not None:
+            if start.point is None:
+                raise self.fail(("start", "horizon"), "given without 'point' (the nominal run)")
+            horizon = self.constant(start.horizon, ("start", "horizon"), positive=True)
         if start.point is not None:
             if len(start.point) != n:
                 raise self.fail(
@@ -633,7 +638,7 @@ class _Builder:
             point = tuple(
                 self.constant(t, ("start", "point", i)) for i, t in enumerate(start.point)
             )
-            return StartSpec(point, None, goal, tolerance)
+            return StartSpec(point, None, goal, tolerance, horizon)
         if len(start.box) != n:
             raise self.fail(
                 ("start", "box"), f"expected {n} intervals (the FOM state), got {len(start.box)}"

@@ -154,6 +154,7 @@ class StartSpec:
     box: tuple[tuple[sp.Expr, sp.Expr], ...] | None
     goal: tuple[sp.Expr, ...] | None = None
     goal_tolerance: sp.Expr | None = None
+    horizon: sp.Expr | None = None
 
 
 @dataclass(frozen=True)

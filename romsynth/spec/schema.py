@@ -185,6 +185,11 @@ class StartSection(_Strict):
         default=None,
         description="distance to the goal counted as reached (default: 2% of the diagonal of Y)",
     )
+    horizon: Expr | None = Field(
+        default=None,
+        description="seconds the nominal run from 'point' is simulated (default: the "
+        "validation horizon, 10 s unless --horizon says otherwise)",
+    )
 
 
 class ErrorCoordinateEntry(_Strict):

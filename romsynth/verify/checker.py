@@ -8,6 +8,7 @@ what each re-implements):
 - the problem file's bytes hash to the certificate's ``problem_sha256`` (here);
 - every number shown is its exact twin, the status and summary, the labels, the
   hypotheses, the sentences and the numbers in prose (``claims``);
+- the scope (Y proved invariant or not) and the strength (``scope``);
 - the error dynamics A, E, C, the coordinates and w (``dynamics``), and on the local route
   the sector bound of the remainder (``sector``);
 - the LMIs or the SOS identities with the recorded margins (``lmis``);
@@ -33,7 +34,7 @@ from pathlib import Path
 
 from romsynth.certificate.records import Certificate
 from romsynth.spec.build import load_problem_bytes
-from romsynth.verify import claims, code, lmis, sector, start, theorem
+from romsynth.verify import claims, code, lmis, scope, sector, start, theorem
 from romsynth.verify.bounds import check_bounds, claimed_bounds
 from romsynth.verify.dynamics import check_matrices
 from romsynth.verify.lmis import MARGIN_REL_TOL
@@ -157,6 +158,8 @@ def _run(ck: Session) -> None:
     P = ck.proof.lyapunov(ck, dyn)
     c = theorem.check_theorem(ck, model, dyn, claimed_bounds(ck))
     claims.check_sentences(ck, problem, model.undercut, c)
+    scope.check_scope(ck, problem, c)
+    scope.check_strength(ck, problem, c)
     theorem.check_domain(ck, dyn, P)
     claims.check_prose(ck, ck.derived)
     sector.check_sector_record(ck, dyn)

@@ -85,6 +85,7 @@ _LABELS = {
     "omega_in_domain": {"symbolic"},
     "beta_within_cap": {"symbolic"},
     "w_in_box": {"interval"},
+    "workspace_invariance": {"interval"},
 }
 
 #: Conditions every certified certificate of a route must hold.
@@ -266,7 +267,7 @@ def check_status(ck) -> None:
             "weakest label, or a failing condition)",
             "status",
         )
-    sentence = status_sentence(rebuilt, cert.conditions)
+    sentence = status_sentence(rebuilt, cert.conditions, cert.route, cert.strength, cert.validation)
     ck.require(
         "summary",
         cert.summary == sentence,
@@ -430,13 +431,13 @@ def _short(value) -> str:
 
 
 def check_sentences(ck, problem, undercut, c: Fraction) -> None:
-    """The guarantee, the scope and the notes are the sentences of the rebuilt c."""
+    """The guarantee and the notes are the sentences of the rebuilt c (the scope:
+    :mod:`romsynth.verify.scope`)."""
     cert = ck.cert
     if c < 0:
         ck.require("inflation", False, f"the rebuilt inflation c = {float(c):.6g} is negative")
     pairs = (
         ("guarantee", cert.guarantee, explain.guarantee_sentence(c)),
-        ("scope", cert.scope, explain.SCOPE),
         ("notes", list(cert.notes), list(explain.certificate_notes(problem, undercut, c))),
     )
     for name, theirs, mine in pairs:
