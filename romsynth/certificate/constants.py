@@ -14,11 +14,13 @@ code: ``lambda`` is a Python keyword); docs/naming.md has the whole contract.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 __all__ = [
     "CONSTANTS",
     "INFIMA",
     "NAMES",
+    "WEAK_FRACTION",
     "NON_NEGATIVE",
     "POSITIVE",
     "Constant",
@@ -77,6 +79,10 @@ CONSTANTS: tuple[Constant, ...] = (
     Constant("alpha_max", "alpha_max", r"\alpha_{\max}", "largest alpha for this V and mu",
              "any", "gain_condition"),
 )  # fmt: skip
+
+#: The strength threshold: a certificate is weak when c is at least this fraction of the
+#: depth of some constraint over Y (romsynth.theorem.scope).
+WEAK_FRACTION = Fraction(1, 2)
 
 #: Every name, in the registry's order.
 NAMES: tuple[str, ...] = tuple(c.name for c in CONSTANTS)

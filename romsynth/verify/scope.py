@@ -1,53 +1,97 @@
-"""The guarantee's scope and strength, re-established (:mod:`romsynth.theorem.scope`).
+"""The guarantee's scope and strength, re-established with verify's own arithmetic.
 
-verify re-bounds the combined h on every face of Y (interval arithmetic) and rebuilds the
-scope sentence from its own bounds; a ``workspace_invariance`` condition holds only when
-every face bound is below -c. For the strength it re-evaluates each constraint at the
-recorded witness (an exact point, checked to lie in Y): the recorded depth lower bound
-must not exceed what h_i attains there; it re-bounds min_Y h_i for the upper end, and
-re-derives the level and the clearance from c.
+Scope. A certificate that claims ``workspace_invariance`` (pi(x(t)) never leaves Y) must
+state the invariant scope, and verify re-bounds the combined h on every face of Y with
+its own evaluator (:mod:`romsynth.verify.enclose`): each bound must be below -c. A
+certificate that does not claim it must state the weaker scope (while pi(x) stays in Y);
+the reason it gives in parentheses is certify's advice, not a claim.
+
+Strength. For each constraint verify evaluates h_i at the recorded witness (an exact point,
+checked to lie in Y; exact when h_i is rational there, else an interval upper bound): the
+recorded depth lower bound must not exceed -h_i there. It confirms the recorded upper end
+(inf_Y h_i >= -depth_upper) with its own branch and bound, re-derives the level from c
+and the depth lower bounds by the documented rule (its own code), and rebuilds each
+clearance from the constraint's shape (the shared symbolic recognition,
+:mod:`romsynth.model.shapes`).
 """
 
 from __future__ import annotations
 
 from fractions import Fraction
 
+import sympy as sp
+
 from romsynth.certificate import explain
-from romsynth.theorem import scope
+from romsynth.certificate.constants import WEAK_FRACTION
+from romsynth.model.shapes import clearance_dict, clearance_of
+from romsynth.verify import enclose
 from romsynth.verify.problem import filter_of
 from romsynth.verify.rational import fraction_or_none
-from romsynth.verify.session import Session
+from romsynth.verify.session import VERIFY_TIME, Session
 
-__all__ = ["check_scope", "check_strength"]
+__all__ = ["check_scope", "check_strength", "level_of"]
+
+
+def _box(ws) -> dict:
+    return {
+        s: (Fraction(str(sp.Rational(lo))), Fraction(str(sp.Rational(hi))))
+        for s, lo, hi in zip(ws.symbols, ws.lower, ws.upper, strict=True)
+    }
+
+
+def _faces(ws):
+    box = _box(ws)
+    for s, (lo, hi) in box.items():
+        for value in (lo, hi):
+            yield s.name, value, {**box, s: (value, value)}
 
 
 def check_scope(ck: Session, problem, c: Fraction) -> None:
-    """The scope sentence and the invariance condition, from verify's face bounds."""
-    invariance = scope.invariance_of(filter_of(problem).h, problem.certificate.workspace, c)
+    """The invariance claim re-proved face by face, and the scope sentence it implies."""
     claimed = ck.cert.condition("workspace_invariance")
-    if claimed is not None:
+    if claimed is None:
+        ok = ck.cert.scope.startswith(explain.SCOPE_WHILE_IN_Y)
+        ck.require(
+            "scope",
+            ok,
+            "the scope is the guarantee's while pi(x) stays in Y (Y not claimed invariant)"
+            if ok
+            else "the scope claims more than 'while pi(x) stays in Y' without the invariance "
+            "condition",
+            "scope",
+        )
+        return
+    h = filter_of(problem).h
+    for name, value, face in _faces(problem.certificate.workspace):
+        bound = enclose.sup(h, face, rel_tol=1e-2, time_limit=VERIFY_TIME).upper
         ck.require(
             "workspace_invariance",
-            invariance.proved,
-            f"verify's interval bound of h on the worst face ({invariance.worst.name} = "
-            f"{float(invariance.worst.value):.6g}) is {invariance.worst.sup_h}, "
-            + ("below" if invariance.proved else "not below")
-            + f" -c = {-float(c):.6g}",
+            bound is not None and bound < -c,
+            f"on the face {name} = {float(value):.6g}: h <= {_g(bound)} < -c = {-float(c):.6g}"
+            if bound is not None and bound < -c
+            else f"cannot confirm h < -c = {-float(c):.6g} on the face {name} = "
+            f"{float(value):.6g} (verify's bound {_g(bound)})",
             "conditions[workspace_invariance]",
         )
-    expected = explain.scope_sentence(invariance)
-    if claimed is None and invariance.proved:  # certify proved less than verify: allowed
-        ck.record("workspace_invariance", True, "verify proves Y invariant; not claimed")
-        expected = ck.cert.scope if ck.cert.scope.startswith(explain.SCOPE_WHILE_IN_Y) else ""
-    sentence = expected
     ck.require(
         "scope",
-        ck.cert.scope == sentence,
-        "the scope is rebuilt from verify's face bounds"
-        if ck.cert.scope == sentence
-        else f"the scope differs from the one rebuilt from verify's face bounds: {sentence!r}",
+        ck.cert.scope == explain.SCOPE_INVARIANT,
+        "the scope is the invariant one the condition proves",
         "scope",
     )
+
+
+def _g(value) -> str:
+    return "none" if value is None else f"{float(value):.6g}"
+
+
+def level_of(c: Fraction, depths: list[Fraction]) -> str:
+    """The documented rule (docs/certificate.md), written again here."""
+    if all(c >= d for d in depths):
+        return "vacuous"
+    if any(d > 0 and c >= WEAK_FRACTION * d for d in depths):
+        return "weak"
+    return "strong"
 
 
 def check_strength(ck: Session, problem, c: Fraction) -> None:
@@ -63,38 +107,64 @@ def check_strength(ck: Session, problem, c: Fraction) -> None:
     )
     ws = problem.certificate.workspace
     for k, d in zip(problem.safety.constraints, record.constraints, strict=True):
-        _check_depth(ck, k.h, ws, d, c)
-    level = scope.strength_level(c, tuple(Fraction(d.depth_lower) for d in record.constraints))
+        _check_depth(ck, k.h, ws, d)
+        _check_clearance(ck, k.h, ws, d, c)
+    level = level_of(c, [Fraction(d.depth_lower) for d in record.constraints])
     ck.require(
         "strength_level",
-        record.level == level and Fraction(record.weak_fraction) == scope.WEAK_FRACTION,
+        record.level == level and Fraction(record.weak_fraction) == WEAK_FRACTION,
         f"c = {float(c):.6g} against the depth lower bounds gives '{level}' "
         f"(the certificate says '{record.level}')",
         "strength.level",
     )
 
 
-def _check_depth(ck: Session, h, ws, d, c: Fraction) -> None:
-    lo, hi = scope.exact_box(ws)
-    point = tuple(fraction_or_none(w) for w in d.witness)
-    inside = len(point) == len(lo) and all(
-        p is not None and a <= p <= b for p, a, b in zip(point, lo, hi, strict=False)
+def _upper_at(h, box: dict, point: list[Fraction]) -> Fraction | None:
+    exact = h.subs(
+        {s: sp.Rational(p.numerator, p.denominator) for s, p in zip(box, point, strict=True)}
     )
-    at = scope.h_upper_at(h, ws.symbols, point) if inside else None
+    if exact.is_Rational:
+        return Fraction(int(exact.p), int(exact.q))
+    return enclose.sup(h, {s: (p, p) for s, p in zip(box, point, strict=True)}, max_boxes=4).upper
+
+
+def _check_depth(ck: Session, h, ws, d) -> None:
+    box = _box(ws)
+    point = [fraction_or_none(w) for w in d.witness]
+    inside = len(point) == len(box) and all(
+        p is not None and a <= p <= b for p, (a, b) in zip(point, box.values(), strict=True)
+    )
+    at = _upper_at(h, box, point) if inside else None
     ok = at is not None and Fraction(d.depth_lower) <= -at
     ck.require(
         f"depth_{d.name}",
         ok,
-        f"h_{d.name} at the witness (in Y) is at most {float(at):.6g}, so its depth over Y is at "
-        f"least {float(-at):.6g} >= recorded {d.depth_lower:.6g}"
+        f"h_{d.name} at the witness (in Y) is at most {float(at):.6g}: depth over Y >= "
+        f"{float(-at):.6g} >= recorded {d.depth_lower:.6g}"
         if ok
         else f"the recorded depth lower bound {d.depth_lower:.6g} of '{d.name}' is not attained "
         "at its witness in Y",
-        f"strength.constraints[{d.name}]",
+        f"strength.constraints[{d.name}].depth_lower",
     )
-    _check_upper(ck, h, ws, d)
-    clearance = scope.clearance_of(h, ws.symbols, c)
-    mine = None if clearance is None else scope.clearance_dict(clearance)
+    if d.depth_upper is None:
+        return
+    target = -Fraction(d.depth_upper)
+    found = enclose.inf(h, box, target=target, time_limit=VERIFY_TIME)
+    ok = found.lower is not None and found.lower >= target
+    ck.require(
+        f"depth_upper_{d.name}",
+        ok,
+        f"inf_Y h_{d.name} >= {_g(found.lower)} >= -{d.depth_upper:.6g}: depth <= recorded upper"
+        if ok
+        else f"cannot confirm the recorded depth upper bound {d.depth_upper:.6g} of '{d.name}' "
+        f"(verify's lower bound of inf h: {_g(found.lower)})",
+        f"strength.constraints[{d.name}].depth_upper",
+    )
+
+
+def _check_clearance(ck: Session, h, ws, d, c: Fraction) -> None:
+    clearance = clearance_of(h, ws.symbols, c)
+    mine = None if clearance is None else clearance_dict(clearance)
     theirs = None if d.clearance is None else d.clearance.model_dump()
     ck.require(
         f"clearance_{d.name}",
@@ -103,19 +173,4 @@ def _check_depth(ck: Session, h, ws, d, c: Fraction) -> None:
         if mine == theirs
         else f"the clearance of '{d.name}' differs from the rebuilt {mine}",
         f"strength.constraints[{d.name}].clearance",
-    )
-
-
-def _check_upper(ck: Session, h, ws, d) -> None:
-    from romsynth.bounds import Box, inf
-
-    lo, hi = scope.exact_box(ws)
-    found = inf(h, Box(tuple(ws.symbols), tuple(lo), tuple(hi)), **scope.DEPTH_BUDGET)
-    mine = None if found.rigorous is None else -found.rigorous
-    ok = d.depth_upper is None or (mine is not None and d.depth_upper >= mine)
-    ck.require(
-        f"depth_upper_{d.name}",
-        ok,
-        f"verify's interval bound gives depth <= {mine}; recorded {d.depth_upper}",
-        f"strength.constraints[{d.name}].depth_upper",
     )

@@ -127,7 +127,7 @@ MUTATIONS = [
     (
         "schema_version_missing",
         _delete(("schema_version",)),
-        "schema_version: missing; this romsynth reads certificates of schema_version 2.0",
+        "schema_version: missing; this romsynth reads certificates of schema_version 2.1",
     ),
     ("missing_field", _delete(("scope",)), "scope: a required field is missing"),
     ("missing_condition_field", _delete(("conditions", 2, "label")), "conditions[2].label"),
@@ -200,9 +200,9 @@ def test_condition_indexes_in_the_mutations_are_what_they_claim(real) -> None:
         ("[1, 2]", "expected a JSON object at the top level, got an array"),
         ('"2.0"', "top level"),
         ("null", "top level"),
-        ('{"schema_version": "2.0", "schema_version": "2.0"}', "appears twice"),
+        ('{"schema_version": "2.1", "schema_version": "2.1"}', "appears twice"),
         ("[" * 100000 + "]" * 100000, "nested too deeply"),
-        ('{"schema_version": "2.0", "n": ' + "9" * 5000 + "}", "not a certificate"),
+        ('{"schema_version": "2.1", "n": ' + "9" * 5000 + "}", "not a certificate"),
     ],
     ids=[
         "empty",
@@ -445,7 +445,7 @@ def test_advisory_fields_are_listed_from_the_schema() -> None:
 def test_schema_command_prints_the_certificate_schema(capsys) -> None:
     assert main(["schema", "--certificate"]) == 0
     schema = json.loads(capsys.readouterr().out)
-    assert schema["properties"]["schema_version"]["const"] == SCHEMA_VERSION == "2.0"
+    assert schema["properties"]["schema_version"]["const"] == SCHEMA_VERSION == "2.1"
     assert schema["properties"]["sweep"]["advisory"]
     assert schema["additionalProperties"] is False
     assert schema == certificate_json_schema()
