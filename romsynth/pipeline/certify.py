@@ -129,17 +129,7 @@ def _validated(ctx: Context, certificate: Certificate) -> Certificate:
         extra_starts=extra,
     )
     record = result.record()
-    if result.skipped:
-        ctx.progress(f"  validation skipped: {result.skipped}")
-    elif result.refuted:
-        v = result.violations[0]
-        ctx.progress(f"  REFUTED: {v.kind} = {v.value:.6g} beyond {v.bound:.6g} from {v.start}")
-    else:
-        ctx.progress(
-            f"  {result.runs} runs, worst margins h + c {result.worst_h_margin:.4g}, "
-            f"beta - V {result.worst_V_margin:.4g}, B + c {result.worst_B_margin:.4g}; "
-            f"falsifier {result.falsifier_evaluations} runs, no violation"
-        )
+    _report_validation(ctx, result)
     record["nominal"] = _nominal(ctx)
     changes: dict[str, object] = {"validation": record}
     if not result.refuted:
@@ -162,6 +152,21 @@ def _validated(ctx: Context, certificate: Certificate) -> Certificate:
             guarantee="No guarantee: the certificate was refuted by simulation.",
         )
     return dataclasses.replace(certificate, **changes)
+
+
+def _report_validation(ctx: Context, result) -> None:
+    """The validation's progress line: skipped, refuted, or the worst margins."""
+    if result.skipped:
+        ctx.progress(f"  validation skipped: {result.skipped}")
+    elif result.refuted:
+        v = result.violations[0]
+        ctx.progress(f"  REFUTED: {v.kind} = {v.value:.6g} beyond {v.bound:.6g} from {v.start}")
+    else:
+        ctx.progress(
+            f"  {result.runs} runs, worst margins h + c {result.worst_h_margin:.4g}, "
+            f"beta - V {result.worst_V_margin:.4g}, B + c {result.worst_B_margin:.4g}; "
+            f"falsifier {result.falsifier_evaluations} runs, no violation"
+        )
 
 
 def _nominal(ctx: Context) -> dict | None:
