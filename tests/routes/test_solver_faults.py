@@ -227,7 +227,9 @@ def test_infeasible_everywhere_is_not_certified_with_the_reason(
     assert code == EXIT_NEGATIVE, output
     assert "NOT_CERTIFIED" in output and "Traceback" not in output
     assert data["status"] == "not_certified" and "P" not in data["matrices"]
-    assert data["summary"].startswith("Not certified: fails: the decay LMI holds")
+    assert data["summary"].startswith(
+        "Not certified by route lmi, because: the decay LMI holds"
+    )
     lyap2 = _condition(data, "lyap2")
     assert not lyap2["holds"] and "at any of 40 decay rates" in lyap2["detail"]
     assert {(s["solver"], s["status"]) for s in data["sweep"]} == {("CLARABEL", "infeasible")}

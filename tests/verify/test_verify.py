@@ -202,6 +202,10 @@ def test_a_not_certified_quadrotor_is_confirmed_not_certified(tmp_path) -> None:
     # the plain quadrotor: the slow cascade decays at most at -2 max Re eig(A) = 1 = alpha
     cert = certify(load_problem(PROBLEMS / "quadrotor.yaml"))
     assert cert.status == "not_certified"
+    # the verdict is a limit of the route's form of V, not a theorem about the problem
+    assert cert.summary.startswith("Not certified by route local, because: ")
+    assert "beyond this route's reach" in cert.summary and "decay for offset" in cert.summary
+    assert "cannot hold" not in cert.summary and "no lambda" not in cert.summary
     path = tmp_path / "certificate.json"
     path.write_text(cert.to_json())
     report = verify(path, PROBLEMS / "quadrotor.yaml")
@@ -220,7 +224,7 @@ def test_a_forged_negative_verdict_is_not_confirmed(tmp_path) -> None:
             c["key"], c["holds"] = "decay_above_alpha", False
     # a forger who also rebuilds the summary sentence of the forged conditions
     forged = Certificate.from_json(json.dumps(data))
-    data["summary"] = status_sentence("not_certified", forged.conditions)
+    data["summary"] = status_sentence("not_certified", forged.conditions, forged.route)
     path = tmp_path / "certificate.json"
     path.write_text(json.dumps(data))
     report = verify(path, PROBLEMS / "double_integrator.yaml")
