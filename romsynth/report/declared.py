@@ -283,10 +283,7 @@ def _error_dynamics(inputs: ReportInputs) -> list[Block]:
     cert = inputs.certificate
     blocks: list[Block] = [Heading(3, "Error coordinates and the error dynamics")]
     if cert.error_coordinates:
-        rows = tuple(
-            (c.name, c.expr, _bound_text(c.bound))
-            for c in cert.error_coordinates
-        )
+        rows = tuple((c.name, c.expr, _bound_text(c.bound)) for c in cert.error_coordinates)
         blocks.append(para("z = T(x, r, r_ff), each with its declared bound |z_i| <= bound:"))
         blocks.append(Table(("z_i", "T_i(x, r, r_ff)", "bound"), rows, frozenset({0, 1})))
     else:
@@ -318,9 +315,7 @@ def _polynomial_V(record: PolynomialRecord, names: list[str]) -> list[Block]:
     terms = []
     pairs = zip(record.monomials, record.exact, strict=False)
     for mono, coefficient in pairs:
-        factors = [
-            n if e == 1 else f"{n}^{e}" for n, e in zip(names, mono, strict=False) if e
-        ]
+        factors = [n if e == 1 else f"{n}^{e}" for n, e in zip(names, mono, strict=False) if e]
         terms.append(f"({coefficient}) " + " ".join(factors))
     text = " + ".join(terms) or "0"
     return [

@@ -77,13 +77,18 @@ class Table:
 
 @dataclass(frozen=True)
 class Figure:
-    """A figure: the PNG bytes, or None with the reason it could not be drawn."""
+    """A figure: the PNG bytes, or None with the reason it is not drawn (``missing``).
+
+    ``omitted`` marks a figure left out on purpose because it would carry no information
+    (a constant series, a sweep of zeros): ``missing`` then says why, in one sentence.
+    """
 
     name: str
     title: str
     caption: str
     png: bytes | None = None
     missing: str = ""
+    omitted: bool = False
 
 
 @dataclass(frozen=True)

@@ -1,30 +1,36 @@
-"""The report's content, in order: verdict, declared, derived, constants, conditions,
-figures, validation, generated code, reproducibility."""
+"""The report's content, in order: verdict, assumptions, declared, derived, constants,
+conditions, strength (when the certificate has it), figures, validation, generated code,
+reproducibility."""
 
 from __future__ import annotations
 
 from romsynth.report import figures as F
+from romsynth.report.assumptions import assumptions_section
 from romsynth.report.declared import declared_section, derived_section
 from romsynth.report.doc import Block, Box, Details, Figure, Heading, para
 from romsynth.report.geometry import Scene, build_scene
 from romsynth.report.inputs import ReportInputs
+from romsynth.report.strength import strength_section
 from romsynth.report.tables import (
     code_section,
     conditions_section,
     constants_section,
     reproducibility_section,
-    validation_section,
 )
+from romsynth.report.units import units_sentence
+from romsynth.report.validation import validation_section
 from romsynth.report.verdict import verdict_box
 
-__all__ = ["build_document", "scene_of", "iter_figures", "SECTIONS"]
+__all__ = ["build_document", "scene_of", "iter_figures", "sections_in", "SECTIONS"]
 
 SECTIONS = (
     ("verdict", "Verdict"),
+    ("assumptions", "Assumptions"),
     ("declared", "The problem as declared"),
     ("derived", "What was derived"),
     ("constants", "Constants"),
     ("conditions", "Conditions"),
+    ("strength", "Strength"),
     ("figures", "Figures"),
     ("validation", "Validation"),
     ("code", "Generated code"),
@@ -54,9 +60,9 @@ def figures_section(inputs: ReportInputs) -> list[Block]:
     ]
     intro = para(
         "Trajectories come from the data files beside the certificate (data/nominal.npz "
-        "written by certify, data/simulate*.{json,npz} written by romsynth simulate); the "
-        "report simulates nothing. Axis units are those of the problem file, which declares "
-        "none: '(units as declared)'."
+        "and data/validation.npz written by certify, data/simulate*.{json,npz} written by "
+        "romsynth simulate); the report simulates nothing. "
+        + units_sentence(inputs.problem.problem)
     )
     return [Heading(2, "Figures", "figures"), intro, *figures]
 
@@ -68,10 +74,12 @@ def build_document(inputs: ReportInputs) -> tuple[str, tuple[Block, ...]]:
     blocks: list[Block] = [
         Heading(1, title),
         verdict_box(inputs),
+        *assumptions_section(inputs),
         *declared_section(inputs),
         *derived_section(inputs),
         *constants_section(inputs),
         *conditions_section(inputs),
+        *strength_section(inputs),
         *figures_section(inputs),
         *validation_section(inputs),
         *code_section(inputs),
@@ -89,3 +97,9 @@ def iter_figures(blocks) -> list[Figure]:
         elif isinstance(block, Box | Details):
             out += iter_figures(block.blocks)
     return out
+
+
+def sections_in(blocks) -> tuple[tuple[str, str], ...]:
+    """The entries of :data:`SECTIONS` the blocks hold (an absent section has no link)."""
+    anchors = {b.anchor for b in blocks if isinstance(b, Heading)} | {"verdict"}
+    return tuple((a, t) for a, t in SECTIONS if a in anchors)

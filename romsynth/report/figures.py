@@ -1,25 +1,36 @@
 """The report's figures (matplotlib's Agg canvas: headless, no pyplot state).
 
 Each function returns a :class:`~romsynth.report.doc.Figure`: the PNG bytes, or no bytes
-and the reason (``no simulation data ...``) when its data are absent. Nothing is simulated
-or re-derived here: trajectories come from the data files, curves are the certificate's
-formulas evaluated on its own constants, the geometry is read off the declared constraints.
+and the reason (``no simulation data ...``) when its data are absent, or no bytes and why
+it is left out (``omitted``) when it would carry no information (a constant series, a
+sweep of zeros). Nothing is simulated or re-derived here: trajectories come from the data
+files, curves are the certificate's formulas evaluated on its own constants, the geometry
+is read off the declared constraints. Axes carry the problem's declared units only
+(:mod:`romsynth.report.units`).
 """
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
-from matplotlib import rc_context
 from matplotlib.figure import Figure as MplFigure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Rectangle
 
+from romsynth.report.canvas import (
+    COLORS,
+    OBSTACLE,
+    canvas,
+    carries_information,
+    constant,
+    draw,
+    legend_outside,
+    neg,
+)
 from romsynth.report.doc import Figure
-from romsynth.report.geometry import UNITS, Scene
+from romsynth.report.geometry import Scene
 from romsynth.report.inputs import ReportInputs
+from romsynth.report.plane import draw_scene, trajectory_figure
+from romsynth.report.units import rate_label, time_label
 
 __all__ = [
     "trajectory_figure",
@@ -30,171 +41,30 @@ __all__ = [
     "alpha_c_figure",
     "alpha_runs_figure",
     "SIMULATE_HINT",
+    "SWEEP_ZERO",
 ]
 
-STYLE = {
-    "font.size": 9,
-    "axes.titlesize": 9,
-    "legend.fontsize": 8,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "lines.linewidth": 1.5,
-    "savefig.dpi": 110,
-}
 SIMULATE_HINT = "romsynth simulate PROBLEM --alpha 2,1,0.5 --out DIR"
-TIME = f"t {UNITS}"
-OBSTACLE = "#d62728"
-COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+SWEEP_ZERO = "gamma is 0 at every lambda: the disturbance w vanishes, so no sweep figure"
 
 
-def _canvas(width: float = 7.2, height: float = 4.2, ncols: int = 1):
-    fig = MplFigure(figsize=(width, height), layout="constrained")
-    axes = fig.subplots(1, ncols)
-    return fig, axes
-
-
-def _png(fig: MplFigure) -> bytes:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", metadata={"Software": None})
-    return buffer.getvalue()
-
-
-def _draw(build, *args) -> bytes:
-    """Run a drawing function under the report's fixed style and return the PNG."""
-    with rc_context(STYLE):
-        return _png(build(*args))
-
-
-def _constant(inputs: ReportInputs, name: str) -> float | None:
-    q = inputs.certificate.constant(name)
-    return None if q is None or q.value is None else float(q.value)
-
-
-def _neg(c: float) -> str:
-    """-c for a legend (``0``, not ``-0``)."""
-    return "0" if c == 0 else f"{-c:.4g}"
-
-
-def _legend_outside(ax, handles=None) -> None:
-    """The legend right of the axes, inside the figure (constrained layout makes room)."""
-    if handles is None:
-        handles, _ = ax.get_legend_handles_labels()
-    ax.figure.legend(handles=handles, loc="outside right upper")
-
-
-# ------------------------------------------------------------------------------ the plane
-def _grid(scene: Scene, size: int = 400):
-    (x0, x1), (y0, y1) = scene.box
-    return np.meshgrid(np.linspace(x0, x1, size), np.linspace(y0, y1, size))
-
-
-def _draw_discs(ax, scene: Scene, c: float | None, single: bool) -> list:
-    handles = []
-    for i, d in enumerate(scene.discs):
-        face = OBSTACLE if d.keep_out else "none"
-        ax.add_patch(Circle(d.centre, d.radius, facecolor=face, alpha=0.3, edgecolor="none"))
-        ax.add_patch(Circle(d.centre, d.radius, fill=False, edgecolor=OBSTACLE, lw=1.2))
-        if i == 0:
-            text = "obstacle (h_i < 0)" if d.keep_out else "keep-in boundary h_i = 0"
-            handles.append(Line2D([], [], color=OBSTACLE, lw=6, alpha=0.4, label=text))
-        if single and c is not None and c > 0:
-            inflated = d.inflated_radius(c)
-            if inflated is not None:
-                ax.add_patch(Circle(d.centre, inflated, fill=False, ls="--", edgecolor="k"))
-    if single and c is not None and c > 0:
-        handles.append(Line2D([], [], color="k", ls="--", label=f"h = -c (c = {c:.4g})"))
-    elif single and c == 0:
-        handles.append(Line2D([], [], color="none", label="c = 0: h = -c is h = 0"))
-    return handles
-
-
-def _draw_contours(ax, scene: Scene, c: float | None) -> list:
-    handles = []
-    if scene.contours:
-        u, v = _grid(scene)
-        for _, field in scene.contours:
-            ax.contour(u, v, field(u, v), levels=[0.0], colors=[OBSTACLE], linewidths=1.2)
-        handles.append(Line2D([], [], color=OBSTACLE, label="constraint h_i = 0"))
-    if scene.barrier is not None:
-        u, v = _grid(scene)
-        values = scene.barrier(u, v)
-        ax.contour(u, v, values, levels=[0.0], colors=["0.3"], linewidths=0.9, linestyles="-.")
-        handles.append(Line2D([], [], color="0.3", ls="-.", label="combined h = 0"))
-        if c is not None and c > 0:
-            ax.contour(u, v, values, levels=[-c], colors=["k"], linewidths=1.0, linestyles="--")
-            handles.append(Line2D([], [], color="k", ls="--", label=f"h = -c (c = {c:.4g})"))
-    return handles
-
-
-def _draw_scene(ax, scene: Scene, c: float | None) -> list:
-    (x0, x1), (y0, y1) = scene.box
-    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls=":", edgecolor="0.4"))
-    handles = [Line2D([], [], color="0.4", ls=":", label="workspace Y")]
-    single = scene.barrier is None
-    handles += _draw_discs(ax, scene, c, single)
-    handles += _draw_contours(ax, scene, c)
-    if scene.start is not None:
-        ax.plot(*scene.start, marker="o", color="k", ms=6, ls="none", zorder=5)
-        handles.append(Line2D([], [], marker="o", color="k", ls="none", label="start pi(x0)"))
-    if scene.start_box is not None:
-        (a0, a1), (b0, b1) = scene.start_box
-        ax.add_patch(Rectangle((a0, b0), a1 - a0, b1 - b0, fill=False, edgecolor="k"))
-        handles.append(Line2D([], [], color="k", label="start box"))
-    pad = 0.03 * max(x1 - x0, y1 - y0)
-    ax.set_xlim(x0 - pad, x1 + pad)
-    ax.set_ylim(y0 - pad, y1 + pad)
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel(scene.labels[0])
-    ax.set_ylabel(scene.labels[1])
-    return handles
-
-
-def _trajectory_plot(scene: Scene, c: float | None, x: np.ndarray | None) -> MplFigure:
-    fig, ax = _canvas(7.6, 4.6)
-    handles = _draw_scene(ax, scene, c)
-    if x is not None:
-        y = scene.project(x)
-        (line,) = ax.plot(y[:, 0], y[:, 1], color=COLORS[0], label="pi(x(t)), nominal run")
-        handles.append(line)
-    ax.set_title("ROM plane: the run from the declared start, obstacles to scale")
-    _legend_outside(ax, handles)
-    return fig
-
-
-def trajectory_figure(inputs: ReportInputs, scene: Scene | str) -> Figure:
-    """The planar trajectory with the obstacles to scale, the h = -c contour and the start."""
-    title = "Trajectory in the ROM plane"
-    if isinstance(scene, str):
-        return Figure("trajectory", title, "", missing=scene)
-    c = _constant(inputs, "c")
-    x = inputs.nominal.get("x") if inputs.nominal is not None else None
-    caption = (
-        "Obstacles (h_i < 0) filled, to scale (equal axes); dashed: the inflated margin "
-        "h = -c of the certificate (the guarantee is h(pi(x(t))) >= -c); dotted: the "
-        "workspace box Y (the guarantee holds while pi(x) stays in Y)."
-    )
-    if c is None:
-        caption += " The certificate has no c (not certified): no h = -c contour."
-    if x is None:
-        caption += f" The trajectory is not drawn: {inputs.nominal_note}."
-    else:
-        caption += " Solid: pi(x(t)) of data/nominal.npz."
-    return Figure("trajectory", title, caption, _draw(_trajectory_plot, scene, c, x))
+def _problem(inputs: ReportInputs):
+    return inputs.problem.problem
 
 
 # ------------------------------------------------------------------------------ time plots
-def _barrier_plot(t, h, B, c: float | None) -> MplFigure:
-    fig, ax = _canvas()
+def _barrier_plot(t, h, B, c: float | None, problem) -> MplFigure:
+    fig, ax = canvas()
     ax.plot(t, h, color=COLORS[0], label="h(pi(x(t)))")
     if B is not None:
         ax.plot(t, B, color=COLORS[1], ls="--", label="B(x(t)) = h - V/mu")
     ax.axhline(0.0, color="0.5", lw=0.8)
     if c is not None:
-        ax.axhline(-c, color=OBSTACLE, ls="--", lw=1.2, label=f"-c = {_neg(c)}")
-    ax.set_xlabel(TIME)
-    ax.set_ylabel(f"h, B {UNITS}")
+        ax.axhline(-c, color=OBSTACLE, ls="--", lw=1.2, label=f"-c = {neg(c)}")
+    ax.set_xlabel(time_label(problem))
+    ax.set_ylabel("h, B")
     ax.set_title("Barrier along the nominal run (guarantee: h >= -c)")
-    _legend_outside(ax)
+    legend_outside(ax)
     return fig
 
 
@@ -204,7 +74,7 @@ def barrier_figure(inputs: ReportInputs) -> Figure:
     n = inputs.nominal
     if n is None or n.get("h") is None:
         return Figure("barrier", title, "", missing=inputs.nominal_note or "no simulation data")
-    c = _constant(inputs, "c")
+    c = constant(inputs, "c")
     caption = (
         "h(pi(x(t))) and B(x(t)) = h - V/mu from data/nominal.npz, with the certified "
         "lower bound -c (red dashed). B may go below 0 without a violation: the guarantee is "
@@ -212,13 +82,15 @@ def barrier_figure(inputs: ReportInputs) -> Figure:
     )
     if n.get("B") is None:
         caption += " The data carry no B."
-    return Figure(
-        "barrier", title, caption, _draw(_barrier_plot, n.get("t"), n.get("h"), n.get("B"), c)
-    )
+    if not carries_information(n.get("h"), n.get("B")):
+        why = "h and B are constant along the nominal run, so no figure of them"
+        return Figure("barrier", title, "", missing=why, omitted=True)
+    png = draw(_barrier_plot, n.get("t"), n.get("h"), n.get("B"), c, _problem(inputs))
+    return Figure("barrier", title, caption, png)
 
 
-def _lemma1_plot(t, err, bound) -> MplFigure:
-    fig, ax = _canvas()
+def _lemma1_plot(t, err, bound, problem) -> MplFigure:
+    fig, ax = canvas()
     ax.plot(t, err, color=COLORS[0], label="||psi(x) - kappa(pi(x))||")
     if bound is not None:
         ax.plot(t, bound, color=OBSTACLE, ls="--", label="Lemma 1 bound")
@@ -227,10 +99,10 @@ def _lemma1_plot(t, err, bound) -> MplFigure:
     if positive.size and positive.max() / max(positive.min(), 1e-300) > 1e3:
         ax.set_yscale("log")
         ax.set_ylim(max(positive.min(), positive.max() * 1e-12), positive.max() * 3)
-    ax.set_xlabel(TIME)
-    ax.set_ylabel(f"velocity (tracking) error {UNITS}")
+    ax.set_xlabel(time_label(problem))
+    ax.set_ylabel("velocity (tracking) error")
     ax.set_title("Tracking error against Lemma 1")
-    _legend_outside(ax)
+    legend_outside(ax)
     return fig
 
 
@@ -250,13 +122,16 @@ def lemma1_figure(inputs: ReportInputs) -> Figure:
     bound = n.get("lemma1_bound")
     if bound is None:
         caption += " The data carry no lemma1_bound."
-    png = _draw(_lemma1_plot, n.get("t"), n.get("tracking_error"), bound)
+    if not carries_information(n.get("tracking_error"), bound):
+        why = "the tracking error and its bound are constant, so no figure of them"
+        return Figure("lemma1", title, "", missing=why, omitted=True)
+    png = draw(_lemma1_plot, n.get("t"), n.get("tracking_error"), bound, _problem(inputs))
     return Figure("lemma1", title, caption, png)
 
 
 # ------------------------------------------------------------------------------ gain frontier
-def _frontier_plot(lam, rho, eps, alpha, mu, alpha_max) -> MplFigure:
-    fig, ax = _canvas()
+def _frontier_plot(lam, rho, eps, alpha, mu, alpha_max, problem) -> MplFigure:
+    fig, ax = canvas()
     a = np.linspace(0.0, lam, 200)
     frontier = 4 * rho * (lam - a) / eps
     label = (
@@ -288,17 +163,17 @@ def _frontier_plot(lam, rho, eps, alpha, mu, alpha_max) -> MplFigure:
         ax.axvline(alpha, color=OBSTACLE, ls="--", label=f"declared alpha = {alpha:.4g}")
     ax.set_xlim(0, lam * 1.05)
     ax.set_ylim(0, max(4 * rho * lam / eps, mu or 0) * 1.1)
-    ax.set_xlabel(f"alpha {UNITS}")
-    ax.set_ylabel(f"mu {UNITS}")
+    ax.set_xlabel(rate_label("alpha", problem))
+    ax.set_ylabel("mu")
     ax.set_title("Gain condition of Theorem 2, eq. (gain-conditions)")
-    _legend_outside(ax)
+    legend_outside(ax)
     return fig
 
 
 def frontier_figure(inputs: ReportInputs) -> Figure:
     """The alpha-mu frontier mu <= 4 rho (lambda - alpha)/eps with the chosen point."""
     title = "Gain condition: the alpha-mu frontier"
-    values = {n: _constant(inputs, n) for n in ("lambda", "rho", "epsilon", "alpha", "mu")}
+    values = {n: constant(inputs, n) for n in ("lambda", "rho", "epsilon", "alpha", "mu")}
     absent = [n for n in ("lambda", "rho", "epsilon", "alpha") if values[n] is None]
     if absent or values["lambda"] <= 0:
         why = ", ".join(absent) if absent else "lambda <= 0"
@@ -308,21 +183,22 @@ def frontier_figure(inputs: ReportInputs) -> Figure:
         "4 rho (lambda - alpha)/eps (shaded), with the certificate's lambda, rho, eps and the "
         "chosen (alpha, mu)."
     )
-    png = _draw(
+    png = draw(
         _frontier_plot,
         values["lambda"],
         values["rho"],
         values["epsilon"],
         values["alpha"],
         values["mu"],
-        _constant(inputs, "alpha_max"),
+        constant(inputs, "alpha_max"),
+        _problem(inputs),
     )
     return Figure("frontier", title, caption, png)
 
 
 # ------------------------------------------------------------------------------ lambda sweep
-def _sweep_plot(sweep, chosen: float | None) -> MplFigure:
-    fig, ax = _canvas()
+def _sweep_plot(sweep, chosen: float | None, problem) -> MplFigure:
+    fig, ax = canvas()
     answered = [s for s in sweep if s.gamma is not None]
     gammas = np.array([float(s.gamma) for s in answered]) if answered else np.array([])
     positive = gammas[gammas > 0]
@@ -353,10 +229,10 @@ def _sweep_plot(sweep, chosen: float | None) -> MplFigure:
         linthresh = 10 ** math.floor(math.log10(positive.min()))
         ax.set_yscale("symlog", linthresh=linthresh)
         ax.set_ylim(-0.5 * linthresh, positive.max() * 3)
-    ax.set_xlabel(f"lambda {UNITS}")
+    ax.set_xlabel(rate_label("lambda", problem))
     ax.set_ylabel("gamma")
     ax.set_title("Decay LMI swept over lambda: the solver's gamma")
-    _legend_outside(ax)
+    legend_outside(ax)
     return fig
 
 
@@ -372,14 +248,14 @@ def sweep_figure(inputs: ReportInputs) -> Figure:
         "(the solver's status never decides). Dashed: the lambda of the certificate."
     )
     if all(s.gamma == 0 for s in sweep):
-        caption += " gamma = 0 at every lambda: w does not enter V's decay."
-    png = _draw(_sweep_plot, sweep, _constant(inputs, "lambda"))
+        return Figure("sweep", title, "", missing=SWEEP_ZERO, omitted=True)
+    png = draw(_sweep_plot, sweep, constant(inputs, "lambda"), _problem(inputs))
     return Figure("sweep", title, caption, png)
 
 
 # ------------------------------------------------------------------------------ alpha sweep
-def _alpha_c_plot(runs, own: tuple[float, float | None]) -> MplFigure:
-    fig, (left, right) = _canvas(8.4, 3.8, ncols=2)
+def _alpha_c_plot(runs, own: tuple[float, float | None], problem) -> MplFigure:
+    fig, (left, right) = canvas(8.4, 3.8, ncols=2)
     alphas = [r.alpha for r in runs]
     cs = [r.summary.get("c") for r in runs]
     cert = [(a, c) for a, c in zip(alphas, cs, strict=True) if c is not None]
@@ -401,8 +277,8 @@ def _alpha_c_plot(runs, own: tuple[float, float | None]) -> MplFigure:
         left.plot(
             [own[0]], [own[1]], marker="*", ms=12, ls="none", color="k", label="this certificate"
         )
-    left.set_xlabel(f"alpha {UNITS}")
-    left.set_ylabel(f"inflation c {UNITS}")
+    left.set_xlabel(rate_label("alpha", problem))
+    left.set_ylabel("inflation c")
     left.set_title("c against alpha")
     left.legend(loc="best")
     mins = [float(r.summary.get("min_h", math.nan)) for r in runs]
@@ -429,8 +305,8 @@ def _alpha_c_plot(runs, own: tuple[float, float | None]) -> MplFigure:
             label="certified bound -c",
         )
     right.axhline(0.0, color="0.5", lw=0.8)
-    right.set_xlabel(f"alpha {UNITS}")
-    right.set_ylabel(f"min over t of h(pi(x(t))) {UNITS}")
+    right.set_xlabel(rate_label("alpha", problem))
+    right.set_ylabel("min over t of h(pi(x(t)))")
     right.set_title("simulated min h (romsynth simulate)")
     right.legend(loc="best")
     return fig
@@ -447,13 +323,15 @@ def alpha_c_figure(inputs: ReportInputs) -> Figure:
         "from the start (romsynth simulate). Left: the certified inflation c (crosses: not "
         "certified at that alpha). Right: the simulated min h with the certified bound -c."
     )
-    own = (_constant(inputs, "alpha"), _constant(inputs, "c"))
-    return Figure("alpha_c", title, caption, _draw(_alpha_c_plot, inputs.runs, own))
+    own = (constant(inputs, "alpha"), constant(inputs, "c"))
+    return Figure(
+        "alpha_c", title, caption, draw(_alpha_c_plot, inputs.runs, own, _problem(inputs))
+    )
 
 
-def _alpha_runs_plot(runs, scene: Scene, c: float | None) -> MplFigure:
-    fig, (left, right) = _canvas(10.0, 4.0, ncols=2)
-    handles = _draw_scene(left, scene, c)
+def _alpha_runs_plot(runs, scene: Scene, c: float | None, problem) -> MplFigure:
+    fig, (left, right) = canvas(10.0, 4.0, ncols=2)
+    handles = draw_scene(left, scene, c)
     for i, run in enumerate(runs):
         color = COLORS[i % len(COLORS)]
         y = scene.project(run.arrays["x"])
@@ -467,8 +345,8 @@ def _alpha_runs_plot(runs, scene: Scene, c: float | None) -> MplFigure:
         )
     left.set_title("position (ROM plane)")
     left.legend(handles=handles, loc="best", fontsize=7)
-    right.set_xlabel(TIME)
-    right.set_ylabel(f"||psi(x) - kappa(pi(x))|| {UNITS}")
+    right.set_xlabel(time_label(problem))
+    right.set_ylabel("||psi(x) - kappa(pi(x))||")
     right.set_title("velocity error")
     right.legend(loc="best")
     return fig
@@ -488,5 +366,5 @@ def alpha_runs_figure(inputs: ReportInputs, scene: Scene | str) -> Figure:
         "to scale (dashed: h = -c of this certificate). Right: ||psi(x) - kappa(pi(x))||; "
         "each run has its own certificate (see the previous figure)."
     )
-    png = _draw(_alpha_runs_plot, runs, scene, _constant(inputs, "c"))
+    png = draw(_alpha_runs_plot, runs, scene, constant(inputs, "c"), _problem(inputs))
     return Figure("alpha_runs", title, caption, png)

@@ -16,10 +16,9 @@ import numpy as np
 import sympy as sp
 
 from romsynth.report.mathtext import to_plain
+from romsynth.report.units import axis_label, unit_of
 
-__all__ = ["Disc", "Scene", "disc_of", "build_scene", "UNITS"]
-
-UNITS = "(units as declared)"
+__all__ = ["Disc", "Scene", "disc_of", "build_scene", "plane_labels"]
 
 Field = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -55,6 +54,7 @@ class Scene:
     start: tuple[float, float] | None
     start_box: tuple[tuple[float, float], tuple[float, float]] | None
     project: Callable[[np.ndarray], np.ndarray]  # FOM states (T, N) -> (T, 2)
+    h: Field | None = None  # the combined h (the single constraint when one) over the plane
 
 
 def disc_of(name: str, h: sp.Expr, y: tuple[sp.Symbol, sp.Symbol]) -> Disc | None:
@@ -112,13 +112,34 @@ def _start(problem, project) -> tuple[tuple[float, float] | None, tuple | None]:
     return None, box
 
 
+def plane_labels(problem) -> tuple[str, ...]:
+    """The ROM axes, ``"y1 = px (m)"``: the unit of y_i, else of the FOM state pi_i is.
+
+    Parameters
+    ----------
+    problem
+        The problem (:class:`romsynth.spec.problem.Problem`).
+
+    Returns
+    -------
+    tuple of str
+        One label per ROM state, with a unit only where the problem declares one.
+    """
+    labels = []
+    for s, e in zip(problem.rom.states, problem.rom.state_projection, strict=True):
+        name = str(s)
+        if unit_of(problem, name) is None and isinstance(e, sp.Symbol):
+            name = str(e)  # y1 = px: px's declared unit is y1's
+        labels.append(axis_label(name, problem, f"{s} = {to_plain(e)}"))
+    return tuple(labels)
+
+
 def build_scene(problem, model) -> Scene | str:
     """The planar scene of a problem, or the reason there is none (a ROM that is not planar)."""
     y = problem.rom.states
     if len(y) != 2:
         return f"the ROM state has dimension {len(y)}: the planar figures need dimension 2"
-    pi = problem.rom.state_projection
-    labels = tuple(f"{s} = {to_plain(e)} {UNITS}" for s, e in zip(y, pi, strict=True))
+    labels = plane_labels(problem)
     ws = problem.certificate.workspace
     box = tuple((float(lo), float(hi)) for lo, hi in zip(ws.lower, ws.upper, strict=True))
     discs, contours = [], []
@@ -132,4 +153,14 @@ def build_scene(problem, model) -> Scene | str:
     barrier = _field(model.barrier.h, y) if several or contours else None
     project = _projection(problem)
     start, start_box = _start(problem, project)
-    return Scene(labels, box, tuple(discs), tuple(contours), barrier, start, start_box, project)
+    scene = Scene(labels, box, tuple(discs), tuple(contours), barrier, start, start_box, project)
+    return _with_h(scene, model.barrier.h, y)
+
+
+def _with_h(scene: Scene, h: sp.Expr, y: tuple[sp.Symbol, ...]) -> Scene:
+    """The scene with the combined h as a field (None when it depends on more than y)."""
+    from dataclasses import replace
+
+    if h.free_symbols - set(y):
+        return scene
+    return replace(scene, h=_field(h, y))

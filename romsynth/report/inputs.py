@@ -17,6 +17,11 @@ written by ``romsynth simulate``)
     ``certified``, ``status``, ``c`` (null when not certified), ``safe``,
     ``within_guarantee``, ``left_workspace``, ``end_time``) and per alpha the arrays ``t``,
     ``x``, ``h``, ``tracking_error``.
+``DIR/data/validation.npz`` (optional: written by certify's validation stage)
+    The validation runs in the ROM plane: arrays ``t`` (N,), ``y`` (N, n), ``run`` (N,)
+    (the run index of each sample), ``left`` (runs,) and ``sampled`` (runs,) (booleans: the
+    run left Y; the run is of the sampled, zero-order-hold loop) and the scalar
+    ``sample_time`` (nan when none).
 ``DIR/code/`` (optional: emitted code)
     Every file is listed with its SHA-256 and size; the certificate's ``code`` record (the
     check of the emitted code), when present, is summarised and its ``file_hashes`` are
@@ -41,17 +46,20 @@ __all__ = [
     "ProblemView",
     "Nominal",
     "AlphaRun",
+    "ValidationRuns",
     "CodeInfo",
     "ReportInputs",
     "load_inputs",
     "NOMINAL_ARRAYS",
     "NOMINAL_SCALARS",
     "ALPHA_ARRAYS",
+    "VALIDATION_ARRAYS",
 ]
 
 NOMINAL_ARRAYS = ("t", "x", "h", "V", "B", "tracking_error", "lemma1_bound")
 NOMINAL_SCALARS = {"c": "c", "beta": "beta", "mu": "mu", "lambda_": "lambda", "iota": "iota"}
 ALPHA_ARRAYS = ("t", "x", "h", "tracking_error")
+VALIDATION_ARRAYS = ("t", "y", "run", "left", "sampled", "sample_time")
 _REL_TOL = 1e-9
 
 
@@ -88,6 +96,38 @@ class AlphaRun:
 
 
 @dataclass(frozen=True)
+class ValidationRuns:
+    """``data/validation.npz``: the validation runs in the ROM plane.
+
+    Attributes
+    ----------
+    t, y, run
+        Every sample: its time (N,), pi(x) (N, n) and the index of its run (N,).
+    left, sampled
+        Per run (runs,): it left the workspace Y; it is a run of the sampled loop.
+    sample_time
+        The zero-order-hold period, nan when none.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    run: np.ndarray
+    left: np.ndarray
+    sampled: np.ndarray
+    sample_time: float
+
+    def curves(self) -> list[tuple[int, np.ndarray]]:
+        """(run index, its samples of y in time order) for every run with samples."""
+        out = []
+        for index in range(len(self.left)):
+            mask = self.run == index
+            if np.count_nonzero(mask) >= 1:
+                order = np.argsort(self.t[mask], kind="stable")
+                out.append((index, self.y[mask][order]))
+        return out
+
+
+@dataclass(frozen=True)
 class CodeInfo:
     """``DIR/code/``: (relative name, sha256, size) of every file, and the code record."""
 
@@ -109,6 +149,8 @@ class ReportInputs:
     runs_note: str
     code: CodeInfo | None
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    validation_runs: ValidationRuns | None = None
+    validation_note: str = "data/validation.npz is absent"
 
 
 def load_inputs(folder: str | Path, problem_path: str | Path | None = None) -> ReportInputs:
@@ -121,6 +163,7 @@ def load_inputs(folder: str | Path, problem_path: str | Path | None = None) -> R
     nominal, nominal_note = _nominal(folder, certificate, warnings)
     runs, runs_note = _alpha_runs(folder, certificate, warnings)
     code = _code(folder, raw)
+    validation_runs, validation_note = _validation_runs(folder, certificate, warnings)
     return ReportInputs(
         folder,
         certificate,
@@ -132,6 +175,8 @@ def load_inputs(folder: str | Path, problem_path: str | Path | None = None) -> R
         runs_note,
         code,
         tuple(warnings),
+        validation_runs,
+        validation_note,
     )
 
 
@@ -273,6 +318,45 @@ def _alpha_run(
         warnings.append(f"data/{path.name} is not used: {problem}")
         return AlphaRun(alpha, summary, None)
     return AlphaRun(alpha, summary, {k: v for k, v in arrays.items() if k in ALPHA_ARRAYS})
+
+
+def _validation_layout(arrays: dict[str, np.ndarray]) -> str | None:
+    """Why the arrays of data/validation.npz are not the documented layout, or None."""
+    absent = [name for name in VALIDATION_ARRAYS if name not in arrays]
+    if absent:
+        return f"it lacks {', '.join(absent)}"
+    t, y, run = arrays["t"], arrays["y"], arrays["run"]
+    left, sampled = arrays["left"], arrays["sampled"]
+    if t.ndim != 1 or y.ndim != 2 or run.shape != t.shape or y.shape[0] != t.shape[0]:
+        return f"t {t.shape}, y {y.shape} and run {run.shape} do not match"
+    if left.ndim != 1 or sampled.shape != left.shape or arrays["sample_time"].ndim != 0:
+        return f"left {left.shape} and sampled {sampled.shape} are not one flag per run"
+    if run.size and (run.min() < 0 or run.max() >= len(left)):
+        return "its run indices are not those of left and sampled"
+    return None
+
+
+def _validation_runs(
+    folder: Path, certificate: Certificate, warnings: list[str]
+) -> tuple[ValidationRuns | None, str]:
+    path = folder / "data" / "validation.npz"
+    if not path.is_file():
+        return None, "data/validation.npz is absent"
+    arrays = _load_npz(path)
+    problem = _foreign(arrays, certificate) or _validation_layout(arrays)
+    if problem is not None:
+        note = f"data/validation.npz is not used: {problem}"
+        warnings.append(note)
+        return None, note
+    runs = ValidationRuns(
+        np.asarray(arrays["t"], float),
+        np.asarray(arrays["y"], float),
+        np.asarray(arrays["run"], int),
+        np.asarray(arrays["left"], bool),
+        np.asarray(arrays["sampled"], bool),
+        float(arrays["sample_time"]),
+    )
+    return runs, ""
 
 
 # ------------------------------------------------------------------------------ code

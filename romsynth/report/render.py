@@ -89,8 +89,9 @@ def _equation_html(e: Equation) -> str:
 def _figure_html(f: Figure, number: int) -> str:
     head = f"<b>Figure {number}. {escape(f.title)}.</b>"
     if f.png is None:
+        why = "Left out" if f.omitted else "Not drawn"
         return (
-            f'<figure class="missing" id="fig-{f.name}"><p>{head} Not drawn: '
+            f'<figure class="missing" id="fig-{f.name}"><p>{head} {why}: '
             f"{escape(f.missing)}.</p></figure>"
         )
     data = base64.b64encode(f.png).decode("ascii")
@@ -206,7 +207,8 @@ def _fence(text: str, language: str) -> str:
 def _figure_md(f: Figure, number: int) -> str:
     head = f"**Figure {number}. {_escape_md(f.title)}.**"
     if f.png is None:
-        return f"{head} Not drawn: {_escape_md(f.missing)}."
+        why = "Left out" if f.omitted else "Not drawn"
+        return f"{head} {why}: {_escape_md(f.missing)}."
     return f"{head}\n\n![{_escape_md(f.title)}](figures/{f.name}.png)\n\n{_escape_md(f.caption)}"
 
 

@@ -1,5 +1,5 @@
-"""Sections built from the certificate's records: constants, conditions, validation, code,
-reproducibility."""
+"""Sections built from the certificate's records: constants, conditions, code,
+reproducibility (validation: :mod:`romsynth.report.validation`)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from romsynth.report.inputs import ReportInputs
 __all__ = [
     "constants_section",
     "conditions_section",
-    "validation_section",
     "code_section",
     "reproducibility_section",
     "CONSTANT_CONDITION",
@@ -117,38 +116,6 @@ def conditions_section(inputs: ReportInputs) -> list[Block]:
     if exact:
         table = Table(("condition", "quantity", "exact value"), exact, frozenset({0, 1, 2}))
         blocks.append(Details("Exact values the checks used", (table,)))
-    return blocks
-
-
-def validation_section(inputs: ReportInputs) -> list[Block]:
-    """How many starts were simulated, the worst margins and the falsifier's result."""
-    blocks: list[Block] = [Heading(2, "Validation by simulation", "validation")]
-    v = inputs.certificate.validation
-    if v is None:
-        return blocks + [
-            para(
-                "Validation did not run (certify validates certified results only, and not with "
-                "--no-validate). Validation can refute a certificate; it never proves one."
-            )
-        ]
-    violations = v.violations
-    rows = (
-        ("simulated starts in W (boundary included)", num(v.runs)),
-        ("horizon", num(v.horizon)),
-        ("worst margin of h + c >= 0", num(v.worst_h_margin)),
-        ("worst margin of beta - V >= 0", num(v.worst_V_margin)),
-        ("worst margin of B + c >= 0", num(v.worst_B_margin)),
-        ("runs that left the workspace Y (stopped there)", num(v.left_workspace)),
-        ("falsifier evaluations", num(v.falsifier_evaluations)),
-        ("falsifier's worst margin", num(v.falsifier_worst)),
-        ("violations", str(len(violations))),
-        ("skipped", v.skipped or "no"),
-        ("seconds (wall time, from the certificate)", num(v.seconds)),
-    )
-    verdict = "REFUTED: see the verdict" if violations else "no violation beyond the tolerance"
-    blocks.append(para(f"Result: {verdict}. Validation is evidence: it can refute, never prove."))
-    blocks.append(Table(("quantity", "value"), rows, frozenset({1})))
-    blocks += [para(n, kind="note") for n in v.notes]
     return blocks
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from romsynth.certificate.digest import file_sha256
 from romsynth.core.output import MANIFEST, OutputFolder, check_owned, update_manifest
-from romsynth.report.document import SECTIONS, build_document, iter_figures
+from romsynth.report.document import build_document, iter_figures, sections_in
 from romsynth.report.inputs import load_inputs
 from romsynth.report.render import render_html, render_markdown
 
@@ -90,7 +90,7 @@ def write_report(folder: str | Path, problem_path: str | Path | None = None) -> 
         out.commit()
     html, markdown = folder / "report.html", folder / "report.md"
     texts = {
-        html: render_html(title, blocks, SECTIONS),
+        html: render_html(title, blocks, sections_in(blocks)),
         markdown: render_markdown(title, blocks),
     }
     if owned:

@@ -1,11 +1,5 @@
-"""The review report (romsynth.report): one report per shipped problem's certificate.
-
-Each shipped problem is certified once per session (reduced budgets keep the suite
-fast; a certificate that then fails to certify still gets a report, which is what is
-tested). For the double integrator the test writes the data files itself: nominal.npz by
-simulating the closed loop from the start (romsynth.simulation.closed_loop, in the test only: the
-report simulates nothing), and a one-entry simulate.json with its npz from the same run.
-"""
+"""The review report (romsynth.report): one report per shipped problem's certificate
+(the session fixture ``reports`` is in tests/report/conftest.py)."""
 
 from __future__ import annotations
 
@@ -14,21 +8,17 @@ import json
 import re
 import xml.etree.ElementTree as ET
 from html.parser import HTMLParser
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from romsynth.certificate.records import Certificate, Quantity
-from romsynth.pipeline.certify import CertifyOptions, certify
+from romsynth.certificate.records import Quantity
 from romsynth.report import write_report
+from romsynth.report.figures import SWEEP_ZERO
 from romsynth.report.inputs import NOMINAL_ARRAYS
 from romsynth.spec import load_problem
 
 from helpers import SHIPPED
-
-OPTIONS = CertifyOptions(bound_boxes=100, candidates=1)  # small budgets: a fast suite
-DI = next(p for p in SHIPPED if p.stem == "double_integrator")
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -67,82 +57,6 @@ def _parse(html: str) -> _Page:
     page.feed(html)
     page.close()
     return page
-
-
-def _simulate_nominal(problem, certificate: Certificate):
-    """The closed loop from the declared start with the certificate's V (test only)."""
-    from romsynth.filters.problem import problem_filter
-    from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
-
-    value = {q.name: q.value for q in certificate.constants}
-    P = np.array(certificate.matrices.P.rows, dtype=float)
-    exprs = tuple(c.expr for c in problem.certificate.error_coordinates)
-    monitor = certificate_monitor(problem, exprs, P, value["beta"], value["mu"], value["c"])
-    loop = build_closed_loop(problem, problem_filter(problem))
-    x0 = np.array([float(v) for v in problem.start.point])
-    traj = simulate(loop, x0, 6.0, monitor=monitor, samples=401)
-    lam, rho, iota = value["lambda"], value["rho"], value["iota"]
-    bound = np.sqrt(traj.V[0] / rho * np.exp(-lam * traj.t) + iota / (lam * rho))
-    return traj, bound, value
-
-
-def _write_data(folder: Path, problem, certificate: Certificate) -> None:
-    traj, bound, value = _simulate_nominal(problem, certificate)
-    data = folder / "data"
-    data.mkdir()
-    np.savez_compressed(
-        data / "nominal.npz",
-        t=traj.t,
-        x=traj.x,
-        h=traj.h,
-        V=traj.V,
-        B=traj.B,
-        tracking_error=traj.tracking_error,
-        lemma1_bound=bound,
-        c=value["c"],
-        beta=value["beta"],
-        mu=value["mu"],
-        lambda_=value["lambda"],
-        iota=value["iota"],
-    )
-    alpha = value["alpha"]
-    summary = {
-        "alpha": alpha,
-        "min_h": traj.min_h,
-        "min_h_time": traj.min_h_time,
-        "max_tracking_error": traj.max_tracking_error,
-        "certified": True,
-        "status": "certified",
-        "c": value["c"],
-        "safe": traj.min_h >= 0,
-        "within_guarantee": True,
-        "left_workspace": traj.left_workspace,
-        "end_time": traj.end_time,
-    }
-    (data / "simulate.json").write_text(json.dumps([summary], indent=2))
-    np.savez_compressed(
-        data / f"simulate_alpha_{alpha:g}.npz",
-        t=traj.t,
-        x=traj.x,
-        h=traj.h,
-        tracking_error=traj.tracking_error,
-    )
-
-
-@pytest.fixture(scope="session")
-def reports(tmp_path_factory):
-    """name -> (folder, certificate, ReportFiles, problem path) for every shipped problem."""
-    out = {}
-    for path in SHIPPED:
-        problem = load_problem(path)
-        certificate = certify(problem, OPTIONS)
-        folder = tmp_path_factory.mktemp(path.stem)
-        (folder / "certificate.json").write_text(certificate.to_json())
-        if path == DI and certificate.status == "certified":
-            _write_data(folder, problem, certificate)
-        files = write_report(folder, problem_path=path)
-        out[path.stem] = (folder, Certificate.read(folder / "certificate.json"), files, path)
-    return out
 
 
 # ------------------------------------------------------------------------------ every problem
@@ -232,13 +146,14 @@ def test_markdown_references_existing_figures(reports, name):
 def test_double_integrator_draws_every_figure_from_its_data(reports):
     folder, certificate, files, _ = reports["double_integrator"]
     assert certificate.status == "certified"
-    assert files.missing == () and files.warnings == ()
+    assert files.warnings == ()
+    # gamma is 0 at every lambda on this problem (w vanishes): the sweep is left out
+    assert files.missing == (("sweep", SWEEP_ZERO),)
     assert {p.stem for p in files.figures} == {
         "trajectory",
         "barrier",
         "lemma1",
         "frontier",
-        "sweep",
         "alpha_c",
         "alpha_runs",
     }
@@ -365,6 +280,7 @@ def test_reads_what_certify_writes(reports, tmp_path):
     """The data contract against the writer certify uses
     (romsynth.validation.nominal.write_nominal)."""
     from romsynth.validation import nominal as artifacts
+
     folder, certificate, _, path = reports["double_integrator"]
     copy = tmp_path / "report"
     copy.mkdir()
