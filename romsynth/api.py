@@ -295,6 +295,9 @@ def _write_folder(run: CertifyRun, out: Path, problem_file: str, stages: _Writin
             report_stage("simulating the nominal run for the report")
             ctx = run.context
             write_nominal(folder.path, ctx.problem, certificate, rom_filter=ctx.rom_filter)
+        from romsynth.validation.trajectories import write_validation
+
+        write_validation(folder.path, run.context.validation, certificate)
         if stages.code_stage is not None:
             report_stage("emitting and checking the controller code")
             certificate, ok = stages.code_stage(folder.path, run.context, certificate)

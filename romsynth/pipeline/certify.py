@@ -98,10 +98,12 @@ def validate_run(run: CertifyRun) -> CertifyRun:
     """
     if run.certificate.status != "certified":
         return run
-    return dataclasses.replace(run, certificate=_validated(run.context, run.certificate))
+    certificate, result = _validated(run.context, run.certificate)
+    context = run.context.with_products(validation=result)
+    return dataclasses.replace(run, certificate=certificate, context=context)
 
 
-def _validated(ctx: Context, certificate: Certificate) -> Certificate:
+def _validated(ctx: Context, certificate: Certificate):
     """Simulate from starts in W; a violation turns the status into ``refuted``."""
     from romsynth.validation.runs import Claim, validate
 
@@ -151,7 +153,7 @@ def _validated(ctx: Context, certificate: Certificate) -> Certificate:
             ),
             guarantee="No guarantee: the certificate was refuted by simulation.",
         )
-    return dataclasses.replace(certificate, **changes)
+    return dataclasses.replace(certificate, **changes), result
 
 
 def _report_validation(ctx: Context, result) -> None:

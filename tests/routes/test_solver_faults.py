@@ -79,8 +79,18 @@ def _certify_cli(tmp_path, capsys, problem=DI) -> tuple[int, str, dict | None]:
     out = tmp_path / "out"
     code = cli.main(
         # no limits: in this process, so the patched solver's calls are seen here
-        ["certify", str(problem), "--out", str(out), "--quiet", "--no-validate", "--timeout", "0",
-         "--memory", "0"]  # fmt: skip
+        [
+            "certify",
+            str(problem),
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-validate",
+            "--timeout",
+            "0",
+            "--memory",
+            "0",
+        ]  # fmt: skip
     )
     captured = capsys.readouterr()
     cert = out / "certificate.json"
@@ -227,9 +237,7 @@ def test_infeasible_everywhere_is_not_certified_with_the_reason(
     assert code == EXIT_NEGATIVE, output
     assert "NOT_CERTIFIED" in output and "Traceback" not in output
     assert data["status"] == "not_certified" and "P" not in data["matrices"]
-    assert data["summary"].startswith(
-        "Not certified by route lmi, because: the decay LMI holds"
-    )
+    assert data["summary"].startswith("Not certified by route lmi, because: the decay LMI holds")
     lyap2 = _condition(data, "lyap2")
     assert not lyap2["holds"] and "at any of 40 decay rates" in lyap2["detail"]
     assert {(s["solver"], s["status"]) for s in data["sweep"]} == {("CLARABEL", "infeasible")}

@@ -7,11 +7,12 @@ from fractions import Fraction
 
 import pytest
 
-from helpers import PROBLEMS
 from romsynth.certificate import explain
 from romsynth.filters.problem import problem_filter
 from romsynth.spec.build import load_problem, load_problem_text
 from romsynth.theorem.scope import invariance_of, strength_level, strength_of
+
+from helpers import PROBLEMS
 
 DI = PROBLEMS / "double_integrator.yaml"
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from helpers import PROBLEMS, SHIPPED, validated
 from romsynth.filters.problem import problem_filter
 from romsynth.interface.synthesis import with_interface
 from romsynth.simulation.closed_loop import build_closed_loop
 from romsynth.spec.build import load_problem, load_problem_text
 from romsynth.validation.goal import goal_tolerance, nominal_record
+
+from helpers import PROBLEMS, SHIPPED, validated
 
 #: Shipped problems that do not certify (their nominal run is not a certified design).
 NOT_CERTIFIED = {"quadrotor"}
