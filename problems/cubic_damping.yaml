@@ -10,6 +10,14 @@
 # local route treats -k3 e^3 as an unknown sector-bounded perturbation, |phi| <= k3 b^2 |e|
 # on |e_i| <= b = 1, i.e. L = 8 > K: no decay rate at all. The SOS conditions keep the
 # sign of the cubic, so lambda up to 2 > alpha = 1.5 is certified.
+# Goal and filter: the nominal run from the start reaches the goal (4, 0.3) (start.goal)
+# after about 8 s, inside Y. half_sontag tau = 0.001: its correction tau ||L_g h||^3/(4|N|)
+# does not vanish far from the disc (it grows linearly with the distance from the centre);
+# with tau = 0.1 it held the filtered ROM's equilibrium near y1 = 6, outside Y, and the
+# nominal run was still 0.9 m from the goal after 20 s. With tau = 0.001 the equilibrium is
+# 6 mm from the goal. Start: vx = 1 m/s (was 0.5): with the sharper filter kappa(0, 0.2) =
+# (1.23, 0.13), so from vx = 0.5 the tracking error is 0.74 m/s and V(x0) = 0.54 exceeds
+# mu h(x0) = 0.38 (mu = 0.1): the start was outside W. From vx = 1, V(x0) = 0.07.
 name: cubic_damping
 description: Planar double integrator, cubic-damping velocity tracker, one disc obstacle (SOS route).
 
@@ -41,7 +49,7 @@ safety:
     - name: disc
       h: (y1 - xo)**2 + (y2 - yo)**2 - ro**2
   desired: [kg*(xg - y1), kg*(yg - y2)]   # kappa_d(y)
-  filter: {kind: half_sontag, tau: 0.1}
+  filter: {kind: half_sontag, tau: 0.001}
   alpha: 1.5
   epsilon: 20
   # sigma omitted: d = 0 is proved (pi and psi read the state directly)
@@ -52,7 +60,10 @@ interface:
   control: [-K*(vx - r1) - k3*(vx - r1)**3 + r1_ff, -K*(vy - r2) - k3*(vy - r2)**3 + r2_ff]
 
 start:
-  point: [0, 0.2, 0.5, 0]
+  point: [0, 0.2, 1, 0]         # near the reduced-order surface: v0 ~ kappa(pi(x0))
+  goal: [xg, yg]
+
+units: {t: s, y1: m, y2: m, px: m, py: m, vx: m/s, vy: m/s}
 
 certificate:
   route: sos

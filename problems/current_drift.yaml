@@ -11,6 +11,16 @@
 #   so d = (c0 sin(py / lc), 0) with c0 = 0.1 m/s and lc = 2 m:
 #   d(x) = (sin(py/2)/10, 0), and delta = sup ||d|| <= c0 = 0.1 m/s.
 # sigma must be declared (d = 0 is not true here).
+# Goal: the nominal run from the start reaches the goal (4, 0.3) (start.goal) after about
+# 14 s (kg = 0.25 is slow: start.horizon = 30) and is at (4.064, 0.302) at 30 s, inside
+# Y: the current pushes it 6 cm down-stream (kappa_d balances c0 sin(0.15) = 0.015 m/s
+# with 0.25 (y1 - 4)); the filter's smoothing adds 0.5 cm.
+# Filter: half_sontag tau = 0.0001. Its correction tau ||L_g h||^3/(4|N|) does not vanish far
+# from the disc (it grows linearly with the distance from the centre, and the sigma term
+# makes |N| smaller here): with tau = 0.1 the filtered ROM had no equilibrium near the goal
+# and the nominal run left Y through y2 = 2.5 after 8 s (24 of 25 validation runs left Y).
+# With tau = 0.0001 c is unchanged (0.0242 against 0.0243) and no validation run leaves Y;
+# tau = 0.001 gives the same c but stops the run 11 cm from the goal (5 cm of smoothing).
 name: current_drift
 description: Double integrator in a cross current; the ROM is not exact (d != 0).
 
@@ -43,7 +53,7 @@ safety:
     - name: disc
       h: (y1 - xo)**2 + (y2 - yo)**2 - ro**2
   desired: [kg*(xg - y1), kg*(yg - y2)]
-  filter: {kind: half_sontag, tau: 0.1}
+  filter: {kind: half_sontag, tau: 0.0001}
   alpha: 1
   epsilon: 20
   sigma: 10
@@ -55,6 +65,10 @@ interface:
 
 start:
   point: [0, 0.2, 0.5, 0]
+  goal: [xg, yg]
+  horizon: 30        # s: kg = 0.25 needs about 14 s to arrive
+
+units: {t: s, y1: m, y2: m, px: m, py: m, vx: m/s, vy: m/s}
 
 certificate:
   route: lmi

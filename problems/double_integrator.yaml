@@ -9,7 +9,14 @@
 # the safe ROM command and r_ff = J_kappa(y) (f + g psi) its derivative along the ideal
 # ROM. With e = v - r the error obeys edot = -K e + (r_ff - rdot) = -K e - J_kappa d,
 # and d = 0 here, so V = ||e||^2 decays at lambda = 2K with iota = 0.
-# Safety: avoid a disc of radius 0.5 centred at (2, 0) on the way to the goal (4, 0.3).
+# Safety: avoid a disc of radius 0.5 centred at (2, 0) on the way to the goal (4, 0.3)
+# (start.goal: the nominal run from the start arrives there after about 8 s, inside Y).
+# Filter: half_sontag with tau = 0.001. Its correction tau s a^T / (2 (R - N)) ~
+# tau ||L_g h||^3 / (4 |N|) does not vanish far from the disc (it grows linearly with the
+# distance from the disc centre): with tau = 0.1 it was 0.36 m/s at the goal, which put
+# the filtered ROM's equilibrium near y1 = 6, outside Y (22 of 25 validation runs left Y).
+# With tau = 0.001 it is 0.005 m/s at the goal: the equilibrium lies 1 cm from the goal and
+# no validation run leaves Y. c = 0 either way (d = 0, iota = 0).
 name: double_integrator
 description: Planar double integrator, single-integrator ROM, one disc obstacle.
 
@@ -40,7 +47,7 @@ safety:
     - name: disc
       h: (y1 - xo)**2 + (y2 - yo)**2 - ro**2
   desired: [kg*(xg - y1), kg*(yg - y2)]   # kappa_d(y)
-  filter: {kind: half_sontag, tau: 0.1}
+  filter: {kind: half_sontag, tau: 0.001}
   alpha: 1
   epsilon: 20
   # sigma omitted: d = 0 is proved (pi and psi read the state directly)
@@ -52,6 +59,9 @@ interface:
 
 start:
   point: [0, 0.2, 0.5, 0]
+  goal: [xg, yg]                # the point kappa_d steers to (m)
+
+units: {t: s, y1: m, y2: m, px: m, py: m, vx: m/s, vy: m/s}
 
 certificate:
   route: lmi

@@ -25,8 +25,9 @@
 # Scene: a corridor Y = [-0.5, 8.5] x [-1.5, 1.5] m between three boulders, discs of
 #   radius r_o = 1.8 m centred OUTSIDE Y at (2, 1.9), (4.6, -1.9), (7.2, 1.9): their rims
 #   reach y2 = +0.1, -0.1, +0.1, so the straight line from the start (0, 0) to the goal
-#   (8, 0) grazes each rim at 0.1 m and the filter has to steer a slalom (ROM run
-#   ydot = kappa(y): min h = 0.13 m, |kappa - kappa_d| up to 0.035 m/s of 0.1).
+#   (8, 0) (start.goal) grazes each rim at 0.1 m and the filter has to steer a slalom
+#   (nominal FOM run, 60 s: min h = 0.125 m; within the goal tolerance 0.19 m after 53.5 s,
+#   0.07 m from the goal at 60 s, pi(x) inside Y throughout: start.horizon = 60).
 #   Why large discs with centres outside Y: the curvature 1/r_o is small, which keeps
 #   ||J_kappa|| (the small-gain quantity) small; and the centres, where the distance form
 #   is not differentiable and no input meets the ISSf condition, are not in Y at all, so
@@ -51,8 +52,10 @@
 #   (c ~ eps gamma wbar^2 / (4 alpha (lambda - alpha)), but the sound bounds behind wbar
 #   fall as the filter gets gentler).
 # kappa_d: vmax (g - y)/sqrt(||g - y||^2 + dsat^2) toward the goal g = (8, 0), vmax =
-#   0.1 m/s (a slow command: wbar and c grow like vmax^2), dsat = 0.5 m (smooth
-#   saturation; sup ||J_kappa_d|| = vmax/dsat = 0.2 1/s).
+#   0.16 m/s (a slow command: wbar and c grow like vmax^2), dsat = 0.5 m (smooth
+#   saturation; sup ||J_kappa_d|| = vmax/dsat = 0.32 1/s). Why 0.16 and not the former
+#   0.1: at 0.1 m/s the 8 m slalom takes about 80 s (the nominal run was at y1 = 5.7 after
+#   60 s); at 0.16 m/s it arrives in 53.5 s. c rose from 0.0015 to 0.0044 (below).
 # Interface gains: distinct real poles -8, -12, -16 rad/s per axis: k3 = 36, k2 = 416,
 #   grav k1 = 1536 (-2 max Re eig A = 16). Distinct poles keep the decay LMI well
 #   conditioned (40 of 48 sweep answers pass the exact check; the old triple pole at -8
@@ -62,12 +65,20 @@
 # Error-coordinate bounds (the domain D of the linearization): |v - r| <= 1 m/s,
 #   |tilt| <= 0.3 rad (17 deg, small-angle model), |rate| <= 3 rad/s; Omega_beta uses
 #   4.4 % of the tightest one.
-# Start: on the reduced-order surface, v0 = kappa(0, 0) = (0.09366, -0.00583) to four
-#   digits, upright and without rates: V(x0) <= 4.9e-10. Starting at rest (tracking error
-#   0.094 m/s) forces beta >= V(x0) ~ 0.19 and c ~ 0.6 > cbar (measured on a
-#   similar corridor): the proof then does not close.
+# Start: on the reduced-order surface, v0 = kappa(0, 0) = (0.15252, -0.00680) to five
+#   digits, upright and without rates: V(x0) <= 6.1e-10. Starting at rest (tracking error
+#   0.094 m/s with vmax = 0.1) forces beta >= V(x0) ~ 0.19 and c ~ 0.6 > cbar (measured on
+#   a similar corridor): the proof then does not close.
 #
-# ---- Measured: romsynth certify problems/hopper_linear.yaml (one run, 2 CPUs) ----------
+# ---- Measured: romsynth certify problems/hopper_linear.yaml -------------------------------
+# Now, vmax = 0.16 (3 min 45 s alone, 9 min 17 s beside another certify on 2 CPUs; romsynth
+# verify: VERIFIED): CERTIFIED, c = 0.0044 m (0.00437 and 0.00438 in two runs; cbar =
+# 0.0047 to 0.0050), lambda = 5.543, gamma = 0.4230, mu = 0.5143, beta = 1.76e-4 >
+# iota/lambda = 1.62e-4 (small-gain factor 0.142), sound bounds A1 = 0.514 (sampled
+# 0.471), A0 = 0.0393 (sampled 0.0284), wbar = 0.0461; validation 25 runs + 40
+# falsifier runs, no violation, none leaves Y (worst h + c = 0.029). The same code with
+# vmax = 0.1 gives c = 0.00153 (cbar = 0.00164, A1 = 0.400, A0 = 0.0241), no run leaving Y.
+# Earlier record, vmax = 0.1, with an older bounder (one run, 2 CPUs):
 # CERTIFIED: h(pi(x(t))) >= -c = -0.0206 m while pi(x) stays in Y (a 2 cm penetration
 # bound on 1.8 m discs). lambda = 5.543, gamma = 0.4230, rho = 1, mu = mu_max = 0.5143
 # (gain condition tight), beta = 8.24e-4 > iota/lambda = 7.64e-4, small-gain factor
@@ -109,7 +120,7 @@ parameters:
   oy3: 1.9
   xg: 8                # goal, m
   yg: 0
-  vmax: 0.1            # top commanded speed, m/s
+  vmax: 0.16           # top commanded speed, m/s (0.1 needed ~80 s for the 8 m)
   dsat: 0.5            # saturation distance of kappa_d, m
 
 definitions:
@@ -145,7 +156,11 @@ interface:
   control: [k1*(vy - r2) - k2*thx - k3*wx, -k1*(vx - r1) - k2*thy - k3*wy]
 
 start:
-  point: [0, 0, 0.09366, -0.00583, 0, 0, 0, 0]   # on the reduced-order surface: v0 = kappa(0, 0)
+  point: [0, 0, 0.15252, -0.0068, 0, 0, 0, 0]   # on the reduced-order surface: v0 = kappa(0, 0)
+  goal: [xg, yg]
+  horizon: 60          # s: the 8 m slalom at 0.16 m/s arrives after 53.5 s
+
+units: {t: s, y1: m, y2: m, px: m, py: m, vx: m/s, vy: m/s, thx: rad, thy: rad, wx: rad/s, wy: rad/s}
 
 certificate:
   route: lmi

@@ -11,7 +11,16 @@
 # feedback-linearizes the arm: the closed loop is qdd = r_ff - K (dq - r) exactly, so
 # with e = dq - r the error dynamics are edot = -K e + (r_ff - rdot), linear.
 # Safety: keep the joint configuration out of a disc in joint space around (0.8, 0.6) rad
-# (a configuration where the arm would hit a fixture).
+# (a configuration where the arm would hit a fixture), on the way from rest at q = (0, 0)
+# to the goal (1.6, 1.4) rad (start.goal; reached after about 8 s, inside Y).
+# Why this goal: the former goal (1.6, 1.2) lay on the ray from the start through the disc
+# centre, so in front of the disc kappa_d was anti-parallel to grad h and the nominal run
+# stopped at a deadlock near (0.51, 0.38), 1.36 rad from the goal. With (1.6, 1.4) the ray
+# passes 0.075 rad from the centre and the filter steers round the disc.
+# Filter: half_sontag tau = 0.001. Its correction tau ||L_g h||^3/(4|N|) does not vanish
+# far from the disc (it grows linearly with the distance from the centre): with tau = 0.1
+# and this goal the nominal run passed the goal and was at (2.33, 2.14) after 20 s, 1.0 rad
+# beyond it; with tau = 0.001 the filtered ROM's equilibrium is 6 mrad from the goal.
 name: manipulator_2link
 description: Planar two-link arm, computed-torque interface, joint-space single integrator.
 
@@ -26,7 +35,7 @@ parameters:
   qo2: 0.6
   ro: 0.3      # its radius, rad
   qg1: 1.6     # goal configuration, rad
-  qg2: 1.2
+  qg2: 1.4
   kg: 0.5      # desired-controller gain, 1/s
 
 definitions:
@@ -57,7 +66,7 @@ safety:
     - name: fixture
       h: (y1 - qo1)**2 + (y2 - qo2)**2 - ro**2
   desired: [kg*(qg1 - y1), kg*(qg2 - y2)]
-  filter: {kind: half_sontag, tau: 0.1}
+  filter: {kind: half_sontag, tau: 0.001}
   alpha: 1
   epsilon: 20
   # sigma omitted: d = 0 is proved (joint-space single integrator)
@@ -69,6 +78,9 @@ interface:
 
 start:
   point: [0, 0, 0, 0]
+  goal: [qg1, qg2]
+
+units: {t: s, y1: rad, y2: rad, q1: rad, q2: rad, dq1: rad/s, dq2: rad/s}
 
 certificate:
   route: lmi

@@ -50,6 +50,11 @@
 # beta >= 0.12 against 0.018). No certified variant was found: none is shipped. Reproduce:
 # edit this file as above, add `local: {sector: rows}` under certificate, and run
 # romsynth certify (about 5 min, the 54 entry bounds).
+# Goal (start.goal = (5, 0.1), for the report; the design is unchanged since it does not
+# certify): simulated from the start, the run comes within the goal tolerance (0.27 m)
+# after 8.4 s but does not stay: the half-Sontag correction with tau = 0.1, which does not
+# vanish far from the cylinder, pushes the filtered ROM's equilibrium past the goal (the run
+# is at (5.9, 0.1), 0.93 m beyond it, after 20 s; pi(x) stays inside Y).
 name: quadrotor
 description: Quadrotor (paper Example 1/2), geometric velocity tracker, cylinder obstacle.
 
@@ -111,6 +116,9 @@ interface:
 
 start:
   point: [0, 0, 1, 1, 0, 0, 0, 0, 0, 0]
+  goal: [xg, yg]
+
+units: {t: s, y1: m, y2: m, px: m, py: m, pz: m, vx: m/s, vy: m/s, vz: m/s}
 
 certificate:
   # The local route (certification doc, section 3): error coordinates z = (v - r, altitude

@@ -83,7 +83,9 @@ def _region(ck: Session, p) -> _Region:
     cbar = ck.constant("cbar")
     rom_filter = filter_of(p)
     region = (rom_filter.h, sp.Rational(cbar.numerator, cbar.denominator))
-    budget = {"time_limit": VERIFY_TIME, "max_boxes": VERIFY_BOXES, "rel_tol": 1e-3}
+    # the claim is the target: the search stops once below it, so the gap test must not
+    # stop it first (certify's bound may be tighter than 1e-3 of the sampled value)
+    budget = {"time_limit": VERIFY_TIME, "max_boxes": VERIFY_BOXES, "rel_tol": 1e-6}
     return _Region(box, region, budget, rom_filter)
 
 

@@ -486,7 +486,8 @@ def _quoted(token: str, pool: list[float]) -> bool:
         return any(v == 0 for v in pool)
     mantissa = token.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
     unit = 10 ** (math.floor(math.log10(abs(t))) - max(len(mantissa), 1) + 1)
-    return any(abs(abs(t) - abs(v)) <= 0.51 * unit for v in pool)
+    # a number shown rounded outward (up or down) is within one unit of its last digit
+    return any(abs(abs(t) - abs(v)) <= 1.01 * unit for v in pool)
 
 
 def check_prose(ck, derived: list[float]) -> None:

@@ -145,7 +145,7 @@ DI_START = "point: [0, 0.2, 0.5, 0]"
 DI_START_OUTSIDE_W = "point: [1.8, 0, 0, 0]"
 """A start inside the disc (px = 1.8, 0.2 from its centre): h(pi(x0)) < 0, outside W."""
 
-DI_FILTER = "filter: {kind: half_sontag, tau: 0.1}"
+DI_FILTER = "filter: {kind: half_sontag, tau: 0.001}"
 """The double integrator's safety filter, as its file writes it."""
 
 
