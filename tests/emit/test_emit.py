@@ -262,7 +262,7 @@ def test_python_functions_at_the_undefined_point(di_emitted) -> None:
     a = (2 * (y1 - 2), 2 * y2)
     s = a[0] ** 2 + a[1] ** 2
     N = -((y1 - 2) ** 2 + y2**2 - 0.25) + s / 20 - (a[0] * kd[0] + a[1] * kd[1])
-    c = 0.1 * s / (2 * (math.sqrt(N**2 + 0.1 * s**2) - N))
+    c = 0.001 * s / (2 * (math.sqrt(N**2 + 0.001 * s**2) - N))  # tau = 0.001
     assert N < 0
     assert module.kappa((y1, y2)) == pytest.approx((kd[0] + c * a[0], kd[1] + c * a[1]), 1e-14)
     vec = module.jacobian_vec(np.zeros((3, 2)))
@@ -278,7 +278,7 @@ def test_tampered_code_is_reported(di_emitted, tmp_path) -> None:
     shutil.copytree(emitted.out_dir, copy)
     files = {role: copy / p.name for role, p in emitted.files.items()}
     changed = emitted.files["source"].name
-    tampered = source.replace(" 0.1 * ", " 0.1000000001 * ", 1)
+    tampered = source.replace(" 0.001 * ", " 0.0010000001 * ", 1)
     assert tampered != source
     (copy / changed).write_text(tampered)
     stale = dataclasses.replace(emitted, out_dir=copy, files=files)

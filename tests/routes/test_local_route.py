@@ -68,7 +68,9 @@ def test_a_too_small_sector_bound_is_rejected_by_verify_and_refuted(tmp_path, mo
     # the forger restores every sentence a certified certificate has
     data = json.loads(cert.to_json())
     data["status"] = "certified"
-    data["summary"] = status_sentence("certified", cert.conditions)
+    data["summary"] = status_sentence(
+        "certified", cert.conditions, cert.route, cert.strength, cert.validation
+    )
     data["guarantee"] = guarantee_sentence(Fraction(cert.constant("c").exact))
     forged.write_text(json.dumps(data))
     report = verify(forged, source)
