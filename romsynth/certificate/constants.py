@@ -21,6 +21,8 @@ __all__ = [
     "INFIMA",
     "NAMES",
     "WEAK_FRACTION",
+    "DEPTH_GAP",
+    "depth_upper_allowed",
     "NON_NEGATIVE",
     "POSITIVE",
     "Constant",
@@ -83,6 +85,16 @@ CONSTANTS: tuple[Constant, ...] = (
 #: The strength threshold: a certificate is weak when c is at least this fraction of the
 #: depth of some constraint over Y (romsynth.theorem.scope).
 WEAK_FRACTION = Fraction(1, 2)
+
+#: The depth bracket's width: a certificate states ``depth_upper`` only when it is within
+#: ``depth_lower + DEPTH_GAP (|depth_lower| + 1e-3)`` (else ``null``), so the upper end is a
+#: checked claim of tightness, not any true number above the depth.
+DEPTH_GAP = Fraction(1, 1000)
+
+
+def depth_upper_allowed(lower: Fraction, upper: Fraction) -> bool:
+    """Whether ``upper`` is close enough to ``lower`` to be stated (:data:`DEPTH_GAP`)."""
+    return upper <= lower + DEPTH_GAP * (abs(lower) + Fraction(1, 1000))
 
 #: Every name, in the registry's order.
 NAMES: tuple[str, ...] = tuple(c.name for c in CONSTANTS)

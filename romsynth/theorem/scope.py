@@ -19,7 +19,8 @@ Strength
     ``h_i >= -c`` for every i, which says something about constraint i only when
     ``c < depth_i``. Each depth is bracketed soundly: ``depth_lower = -h_i(w)`` at a point
     w of Y (an interval upper bound of h_i at w: a value h_i attains, so
-    ``depth_lower <= depth_i``) and ``depth_upper = -inf_Y h_i`` (an interval lower bound
+    ``depth_lower <= depth_i``) and ``depth_upper = -inf_Y h_i`` (stated only within
+    ``DEPTH_GAP`` of ``depth_lower``: a claim of tightness; an interval lower bound
     of the minimum). The level is decided on ``depth_lower`` (the smaller, so a label is
     never stronger than the truth):
 
@@ -44,7 +45,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from romsynth.certificate.constants import WEAK_FRACTION
+from romsynth.certificate.constants import WEAK_FRACTION, depth_upper_allowed
 from romsynth.model.shapes import Clearance, clearance_dict, clearance_of
 
 __all__ = [
@@ -260,6 +261,8 @@ def depth_of(name: str, h: sp.Expr, workspace, c: Fraction) -> Depth:
     found = inf(h, Box(tuple(workspace.symbols), tuple(lo), tuple(hi)), **DEPTH_BUDGET)
     witness, at = best_witness(h, workspace, found.witness)
     upper = None if found.rigorous is None else -found.rigorous
+    if upper is not None and not depth_upper_allowed(-at, Fraction(upper)):
+        upper = None  # the bracket is too wide to be a claim of tightness: not stated
     return Depth(name, -at, upper, witness, clearance_of(h, workspace.symbols, c))
 
 

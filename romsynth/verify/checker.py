@@ -160,6 +160,7 @@ def _run(ck: Session) -> None:
     claims.check_sentences(ck, problem, model.undercut, c)
     scope.check_scope(ck, problem, c)
     scope.check_strength(ck, problem, c)
+    claims.check_summary(ck)
     theorem.check_domain(ck, dyn, P)
     claims.check_prose(ck, ck.derived)
     sector.check_sector_record(ck, dyn)

@@ -267,6 +267,15 @@ def check_status(ck) -> None:
             "weakest label, or a failing condition)",
             "status",
         )
+    if rebuilt != "certified":  # a certified summary quotes the strength: checked after it
+        check_summary(ck)
+
+
+def check_summary(ck) -> None:
+    """The summary is the status sentence rebuilt from the conditions, the route, the
+    strength record (verified before it, on a certified certificate) and the validation."""
+    cert = ck.cert
+    rebuilt = status_of(cert.conditions)
     sentence = status_sentence(rebuilt, cert.conditions, cert.route, cert.strength, cert.validation)
     ck.require(
         "summary",

@@ -22,7 +22,7 @@ from fractions import Fraction
 import sympy as sp
 
 from romsynth.certificate import explain
-from romsynth.certificate.constants import WEAK_FRACTION
+from romsynth.certificate.constants import WEAK_FRACTION, depth_upper_allowed
 from romsynth.model.shapes import clearance_dict, clearance_of
 from romsynth.verify import enclose
 from romsynth.verify.problem import filter_of
@@ -30,6 +30,9 @@ from romsynth.verify.rational import fraction_or_none
 from romsynth.verify.session import VERIFY_TIME, Session
 
 __all__ = ["check_scope", "check_strength", "level_of"]
+
+#: How far below -h_i(w) the recorded (rounded-down) depth may lie: one rounding to a double.
+_ROUNDING = Fraction(1, 2**50)
 
 
 def _box(ws) -> dict:
@@ -135,29 +138,32 @@ def _check_depth(ck: Session, h, ws, d) -> None:
         p is not None and a <= p <= b for p, (a, b) in zip(point, box.values(), strict=True)
     )
     at = _upper_at(h, box, point) if inside else None
-    ok = at is not None and Fraction(d.depth_lower) <= -at
+    # the recorded lower end is -h_i(w) rounded down to a double: no lower (weaker) number
+    ok = at is not None and -at - _ROUNDING * (abs(at) + 1) <= Fraction(d.depth_lower) <= -at
     ck.require(
         f"depth_{d.name}",
         ok,
         f"h_{d.name} at the witness (in Y) is at most {float(at):.6g}: depth over Y >= "
         f"{float(-at):.6g} >= recorded {d.depth_lower:.6g}"
         if ok
-        else f"the recorded depth lower bound {d.depth_lower:.6g} of '{d.name}' is not attained "
-        "at its witness in Y",
+        else f"the recorded depth lower bound {d.depth_lower:.6g} of '{d.name}' is not -h at "
+        "its witness in Y (rounded down)",
         f"strength.constraints[{d.name}].depth_lower",
     )
     if d.depth_upper is None:
         return
     target = -Fraction(d.depth_upper)
+    tight = depth_upper_allowed(Fraction(d.depth_lower), Fraction(d.depth_upper))
     found = enclose.inf(h, box, target=target, time_limit=VERIFY_TIME)
-    ok = found.lower is not None and found.lower >= target
+    ok = tight and found.lower is not None and found.lower >= target
     ck.require(
         f"depth_upper_{d.name}",
         ok,
         f"inf_Y h_{d.name} >= {_g(found.lower)} >= -{d.depth_upper:.6g}: depth <= recorded upper"
         if ok
         else f"cannot confirm the recorded depth upper bound {d.depth_upper:.6g} of '{d.name}' "
-        f"(verify's lower bound of inf h: {_g(found.lower)})",
+        f"(verify's lower bound of inf h: {_g(found.lower)}; within DEPTH_GAP of the lower "
+        f"end: {tight})",
         f"strength.constraints[{d.name}].depth_upper",
     )
 
