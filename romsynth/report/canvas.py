@@ -45,7 +45,8 @@ def canvas(width: float = 7.2, height: float = 4.2, ncols: int = 1):
 
 def _png(fig: MplFigure) -> bytes:
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", metadata={"Software": None})
+    # tight: an equal-aspect plane beside an outside legend would clip its y label otherwise
+    fig.savefig(buffer, format="png", metadata={"Software": None}, bbox_inches="tight")
     return buffer.getvalue()
 
 

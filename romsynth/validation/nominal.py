@@ -44,7 +44,8 @@ def write_nominal(
     certificate
         The certificate whose V, beta, mu, c, lambda, iota and rho are simulated.
     horizon, rom_filter
-        Seconds simulated; the problem's ROM filter (``run.context.rom_filter``), built
+        Seconds simulated (the problem's ``start.horizon`` when it declares one); the
+        problem's ROM filter (``run.context.rom_filter``), built
         from ``problem`` only when not given.
 
     Returns
@@ -61,6 +62,8 @@ def write_nominal(
     v = _constants(problem, certificate)
     if v is None:
         return None
+    if problem.start.horizon is not None:
+        horizon = float(problem.start.horizon)
     traj = _simulate(problem, certificate, v, horizon, rom_filter)
     bound = np.sqrt(
         traj.V[0] / v["rho"] * np.exp(-v["lambda"] * traj.t) + v["iota"] / (v["lambda"] * v["rho"])

@@ -308,8 +308,7 @@ def test_strength_table_only_when_present(reports):
 
 def test_the_certificates_strength_is_tabled(reports):
     _, certificate, files, _ = reports["double_integrator"]
-    if certificate.strength is None:
-        pytest.skip("this certificate concludes no strength")
+    assert certificate.strength is not None, "a certified certificate states its strength"
     markdown = files.markdown.read_text(encoding="utf-8")
     assert "## Strength" in markdown
     for k in certificate.strength.constraints:
@@ -320,8 +319,7 @@ def test_declared_units_reach_the_figures(reports):
     """The shipped double integrator declares units: the plane's axes carry them."""
     inputs = _inputs(reports)
     problem = inputs.problem.problem
-    if problem.unit("px") is None:
-        pytest.skip("the shipped problem declares no units")
+    assert problem.unit("px") is not None, "the shipped double integrator declares units"
     assert plane_labels(problem)[0] == f"y1 = px ({problem.unit('y1') or problem.unit('px')})"
     _, _, files, _ = reports["double_integrator"]
     assert "Axis units are the problem's declared ones" in files.markdown.read_text()

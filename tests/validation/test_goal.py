@@ -22,10 +22,11 @@ def _nominal(problem):
     return nominal_record(problem, loop, 10.0)
 
 
-@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+CERTIFIED = [p for p in SHIPPED if p.stem not in NOT_CERTIFIED]
+
+
+@pytest.mark.parametrize("path", CERTIFIED, ids=lambda p: p.stem)
 def test_every_shipped_certified_problem_reaches_its_goal_inside_y(path) -> None:
-    if path.stem in NOT_CERTIFIED:
-        pytest.skip("not certified: no certified design to run")
     problem = load_problem(path)
     assert problem.start.goal is not None, "a shipped problem declares the goal it steers to"
     record = _nominal(problem)
