@@ -62,8 +62,6 @@ def write_nominal(
     v = _constants(problem, certificate)
     if v is None:
         return None
-    if problem.start.horizon is not None:
-        horizon = float(problem.start.horizon)
     traj = _simulate(problem, certificate, v, horizon, rom_filter)
     bound = np.sqrt(
         traj.V[0] / v["rho"] * np.exp(-v["lambda"] * traj.t) + v["iota"] / (v["lambda"] * v["rho"])
@@ -109,7 +107,10 @@ def _constants(problem: Problem, certificate: Certificate) -> dict[str, float] |
 
 
 def _simulate(problem: Problem, certificate: Certificate, v: dict, horizon: float, rom_filter):
-    """The closed loop from the start, monitored with the certificate's V and B."""
+    """The closed loop from the start (for ``start.horizon`` when the problem declares it),
+    monitored with the certificate's V and B."""
+    if problem.start.horizon is not None:
+        horizon = float(problem.start.horizon)
     from romsynth.simulation.closed_loop import build_closed_loop, certificate_monitor, simulate
 
     expressions = tuple(c.expr for c in problem.certificate.error_coordinates)
