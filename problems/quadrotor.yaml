@@ -121,7 +121,7 @@ start:
 units: {t: s, y1: m, y2: m, px: m, py: m, pz: m, vx: m/s, vy: m/s, vz: m/s}
 
 certificate:
-  # The local route (certification doc, section 3): error coordinates z = (v - r, altitude
+  # The local route (docs/method.md, section 3): error coordinates z = (v - r, altitude
   # error, vertical velocity, vector part of the attitude error against the level hover
   # attitude), qw charted on the unit-quaternion manifold (qw > 0 on D), the remainder
   # sector-bounded on D x {|w_i| <= disturbance_bound}, w = (rdot, r_ff).

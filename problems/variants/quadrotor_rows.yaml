@@ -74,7 +74,7 @@ start:
   point: [0, 0, 1, 1, 0, 0, 0, 0.0538701, 0.0017147, 0]
 
 certificate:
-  # The local route (certification doc, section 3): error coordinates z = (v - r, altitude
+  # The local route (docs/method.md, section 3): error coordinates z = (v - r, altitude
   # error, vertical velocity, vector part of the attitude error against the level hover
   # attitude), qw charted on the unit-quaternion manifold (qw > 0 on D), the remainder
   # sector-bounded on D x {|w_i| <= disturbance_bound}, w = (rdot, r_ff).

@@ -1,6 +1,6 @@
 """Sound bounds over boxes (ball arithmetic with subdivision) for the certification pipeline.
 
-See :mod:`romsynth.bounds.interval` for the method and certification.md, section 4.
+See :mod:`romsynth.bounds.interval` for the method and docs/method.md, section 4.
 """
 
 from romsynth.bounds.box import Box

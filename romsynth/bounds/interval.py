@@ -2,7 +2,7 @@
 
 Every public function returns two numbers: a rigorous bound and a sampled value actually
 attained at a reported witness point (seeded random samples, box corners and centre, then
-local optimisation). Their ratio or gap is the bound's tightness (certification.md, section 4).
+local optimisation). Their ratio or gap is the bound's tightness (docs/method.md, section 4).
 
 The rigorous bound comes from a best-first branch and bound: the queue is ordered by each
 sub-box's rigorous upper bound, the top sub-box is bisected (along the coordinate with the
@@ -18,7 +18,7 @@ minimum width, or when the budget runs out while such a box remains, the status 
 ``"could_not_bound"`` and the rigorous field is ``None``, with the location in ``reason``.
 
 The optional ``region=(g, c)`` restricts every bound to ``{x in box : g(x) >= -c}``, e.g. the
-relevant region ``Y_c = {y in Y : h(y) >= -c}`` (certification.md, section 2). Sub-boxes on
+relevant region ``Y_c = {y in Y : h(y) >= -c}`` (docs/method.md, section 2). Sub-boxes on
 which ``g < -c`` is proved are discarded; sub-boxes straddling the boundary are kept whole.
 ``regions=[(g1, c1), (g2, c2), ...]`` intersects several such constraints (``region=`` and
 ``regions=`` may be combined): a sub-box is discarded as soon as one constraint is proved
@@ -28,7 +28,7 @@ Ellipsoids (``ellipsoid=``)
 ---------------------------
 ``ellipsoid=(symbols, P, beta)`` (or an :class:`romsynth.bounds.ellipsoid.Ellipsoid`) adds
 coordinates ``z = symbols`` ranging over ``Omega = {z : z' P z <= beta}`` itself, not over the
-box around it (certification.md, section 4: ``sup`` over ``Y_c`` and ``Omega_beta``). The
+box around it (docs/method.md, section 4: ``sup`` over ``Y_c`` and ``Omega_beta``). The
 search runs in coordinates ``u`` with ``z = M u``, ``M`` an exact rational matrix close to
 ``sqrt(beta) L^-T`` (``P = L L'``) for which ``M' P M - beta I > 0`` is proved in exact rational
 arithmetic, so the unit ball's image contains ``Omega`` (:mod:`romsynth.bounds.ellipsoid`);

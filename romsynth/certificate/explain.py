@@ -118,7 +118,7 @@ def bound(name: str, how: str, label: str, value, lower, ratio) -> Words:
         detail = how if label == "symbolic" else f"{value:.6g}"
     else:
         detail = "not bounded"
-    return Words(f"{name}: {how}", "certification doc, section 4", detail)
+    return Words(f"{name}: {how}", "docs/method.md, section 4", detail)
 
 
 def delta_on_ellipsoid(holds: bool, value, lower, ratio, cap, method: str, boxed, how) -> Words:
@@ -135,7 +135,7 @@ def delta_on_ellipsoid(holds: bool, value, lower, ratio, cap, method: str, boxed
         detail = f"not bounded {where}: {how}"
     return Words(
         "delta >= sup ||d|| over Y_c x {z'Pz <= beta_cap} (d depends on z)",
-        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        "docs/method.md, section 4 (delta = sup over Omega_beta of ||d||)",
         detail,
     )
 
@@ -143,7 +143,7 @@ def delta_on_ellipsoid(holds: bool, value, lower, ratio, cap, method: str, boxed
 def beta_within_cap(beta, cap) -> Words:
     return Words(
         "beta <= beta_cap: Omega_beta lies in Y_c x {z'Pz <= beta_cap}, where delta was bounded",
-        "certification doc, section 4 (delta = sup over Omega_beta of ||d||)",
+        "docs/method.md, section 4 (delta = sup over Omega_beta of ||d||)",
         f"beta = {float(beta):.6g} <= beta_cap = {float(cap):.6g} (exact rationals)",
     )
 
@@ -181,7 +181,7 @@ def region_closure(closed: bool, c, cbar: float, cap: float) -> Words:
     )
     return Words(
         "the inflation c is no larger than the cbar of the region Y_cbar the bounds used",
-        "certification doc, section 2",
+        "docs/method.md, section 2",
         detail,
     )
 
@@ -212,7 +212,7 @@ def omega_in_domain(worst: tuple[str, Fraction] | None) -> Words:
 def w_in_box(wbar, box) -> Words:
     return Words(
         "||w|| <= wbar stays inside the box |w_i| <= w_bound of the sector bound",
-        "mean value theorem on D x W (certification doc, section 3)",
+        "mean value theorem on D x W (docs/method.md, section 3)",
         f"wbar = {float(wbar):.6g}, w_bound = {float(box):.6g}",
     )
 
@@ -301,7 +301,7 @@ def route_available(declared: str, available: bool, names: tuple[str, ...]) -> W
         "" if available else (f"route '{declared}' is not implemented yet; use route: {listed}")
     )
     return Words(
-        f"certificate route '{declared}' is available", "certification doc, section 3", detail
+        f"certificate route '{declared}' is available", "docs/method.md, section 3", detail
     )
 
 
@@ -314,7 +314,7 @@ def smooth_filter(kind: str, smooth: bool) -> Words:
     )
     return Words(
         "the ROM filter kappa is C^1 (so V is C^1, Definition 1)",
-        "Definition 1; certification doc, section 2",
+        "Definition 1; docs/method.md, section 2",
         detail,
     )
 
@@ -332,7 +332,7 @@ def sigma_allowed(d_zero: bool) -> Words:
 
 # the routes' stages
 def error_dynamics_refused(form: str, route: str, reason: str) -> Words:
-    return Words(form, f"certification doc, section 3 ({route} route)", reason)
+    return Words(form, f"docs/method.md, section 3 ({route} route)", reason)
 
 
 def error_dynamics(form: str, names, w_kind: str, phi_text: str | None) -> Words:
@@ -340,7 +340,7 @@ def error_dynamics(form: str, names, w_kind: str, phi_text: str | None) -> Words
     if phi_text is not None:
         shown_phi = phi_text if len(phi_text) <= 400 else phi_text[:400] + " ... (truncated)"
         detail += f", phi = {shown_phi}"
-    return Words(form + " and psi(x) - r = C z", "certification doc, section 3", detail)
+    return Words(form + " and psi(x) - r = C z", "docs/method.md, section 3", detail)
 
 
 def decay_above_alpha(top: float, alpha: float, eig: float) -> Words:
@@ -377,7 +377,7 @@ def sector_norm(L, how: str, sound_L: bool, w_bound, L_w, how_w: str) -> Words:
             f"(w_bound = {float(w_bound):.6g})"
         )
         detail += f"; L_w = {L_w:.6g} ({how_w})"
-    return Words(statement, "certification doc, section 3 (S-procedure)", detail)
+    return Words(statement, "docs/method.md, section 3 (S-procedure)", detail)
 
 
 def sector_rows(count: int, largest: float, loosest: float | None, missing) -> Words:
@@ -391,7 +391,7 @@ def sector_rows(count: int, largest: float, loosest: float | None, missing) -> W
     return Words(
         "|phi_i| <= sum_j L_ij |z_j| + sum_k Lw_ik |w_k| on the domain (every entry a sound "
         "bound of |d phi_i / d(z, w)_j|)",
-        "certification doc, section 3 (S-procedure, one multiplier per row)",
+        "docs/method.md, section 3 (S-procedure, one multiplier per row)",
         detail,
     )
 
@@ -473,7 +473,7 @@ def black_box_missing() -> Words:
 def empirical_coordinates_missing() -> Words:
     return Words(
         "the empirical route needs bounded error coordinates",
-        "certification doc, section 3",
+        "docs/method.md, section 3",
         "declare certificate.error_coordinates with bounds",
     )
 

@@ -9,7 +9,7 @@ Every condition says how it was established (its *label*):
 - ``empirical``: estimated from simulations (evidence, not proof);
 - ``sampled``: a sampled or locally optimised value (evidence, not proof).
 
-The status is the weakest of them (certification doc, section 7): ``certified`` when every
+The status is the weakest of them (docs/method.md, section 7): ``certified`` when every
 condition holds and is symbolic, sdp+check or interval; ``empirical`` when the weakest is
 empirical; ``not_certified`` when a condition fails or is only sampled; ``refuted`` when
 validation finds a violation.
@@ -148,7 +148,7 @@ def rational_text(value: Fraction) -> str:
 
 
 def status_of(conditions: tuple[Condition, ...], refuted: bool = False) -> str:
-    """The weakest-label rule of the certification doc, section 7."""
+    """The weakest-label rule of docs/method.md, section 7."""
     if refuted:
         return "refuted"
     if not conditions or any(not c.holds for c in conditions):

@@ -75,7 +75,7 @@ def margin_vs_rounding(
     The code's kappa differs from the exact one by at most err = worst scaled error x
     scale (per component, measured), so a.kappa moves by at most sup ||a|| ||err||; the
     condition a.kappa > b survives rounding when the sound lower bound of the margin
-    exceeds that (certification doc, section 2; interval bounds).
+    exceeds that (docs/method.md, section 2; interval bounds).
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""The problem's ROM safety filter and its diagnostics (certification doc, section 2).
+"""The problem's ROM safety filter and its diagnostics (docs/method.md, section 2).
 
 :func:`problem_filter` builds the declared filter kappa from a problem;
 :func:`filter_diagnostics` runs the sampled ISSf check (eq. issf-rom) on the safe set

@@ -10,7 +10,7 @@ paper, eq. (issf-rom)::
                                              + (1/sigma) ||grad h(y)||^2
 
 (Cohen et al., "Safety-Critical Controller Synthesis with Reduced-Order
-Models", Section IV; docs/certification.md, section 2 "ROM safety filter
+Models", Section IV; docs/method.md, section 2 "ROM safety filter
 kappa").  With ``a = L_g h`` (1 x m) and
 ``b = -L_f h - alpha h + (1/eps)||a||^2 + (1/sigma)||grad h||^2`` the
 condition reads ``a . kappa > b``.  Every filter here has the *multiplier
@@ -627,7 +627,7 @@ class Combination:
 
     ``h = -(1/k) log(sum_i exp(-k h_i))`` satisfies
     ``min_i h_i - log(n)/k <= h <= min_i h_i`` (``n`` parts, sharpness ``k``),
-    so ``h >= 0`` implies every ``h_i >= 0`` (docs/certification.md, section 2,
+    so ``h >= 0`` implies every ``h_i >= 0`` (docs/method.md, section 2,
     "Several constraints").  A single constraint passes through unchanged
     (``undercut = 0``).
 
@@ -908,7 +908,7 @@ class FilterParams:
     """Gains and smoothing of a filter (exact sympy numbers).
 
     ``sigma = None`` drops the ``(1/sigma)||grad h||^2`` term (allowed only
-    when ``delta = 0`` is proved, docs/certification.md section 0).
+    when ``delta = 0`` is proved, docs/method.md section 0).
     """
 
     kind: str
@@ -931,7 +931,7 @@ class RomFilter:
         Smoothing parameter (None for ``qp``).
     smooth : bool
         False for ``qp`` (Lipschitz, not C^1: for simulation and code, not for
-        certification, docs/certification.md section 2), True otherwise.
+        certification, docs/method.md section 2), True otherwise.
     y, f, g, kappa_d : symbols and sympy matrices of the ROM.
     h : sympy.Expr
         The (possibly composed) constraint.
@@ -1106,7 +1106,7 @@ def build_filter(
     kind: str = "half_sontag",
     tau: Any = None,
 ) -> RomFilter:
-    """Build the ROM safety filter of docs/certification.md section 2.
+    """Build the ROM safety filter of docs/method.md section 2.
 
     Parameters
     ----------
@@ -1378,7 +1378,7 @@ def _chain_rule_jacobian(
 # --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Region:
-    """``Y_c = {y in box : h(y) >= -c}`` (docs/certification.md section 2).
+    """``Y_c = {y in box : h(y) >= -c}`` (docs/method.md section 2).
 
     Parameters
     ----------

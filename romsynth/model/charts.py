@@ -3,7 +3,7 @@
 The error coordinates z = T(x, r, r_ff) and y = pi(x) determine the FOM state when they
 are affine in it; states on an invariant manifold (a unit quaternion) are declared in
 ``certificate.chart`` as functions of the other states, e.g. qw = sqrt(1 - |q_vec|^2),
-and substituted first (certification doc, section 3: "attitude as the vector part of an
+and substituted first (docs/method.md, section 3: "attitude as the vector part of an
 attitude error, not the raw quaternion"). Shared by the local route, the validation
 start sampling and the empirical route.
 """

@@ -1,4 +1,4 @@
-"""Tracking-error coordinates and the exact split zdot = A z + E w (certification doc, sec. 3).
+"""Tracking-error coordinates and the exact split zdot = A z + E w (docs/method.md, sec. 3).
 
 With the interface substituted, the error coordinates z = T(x, r) evolve as
 
@@ -110,7 +110,7 @@ def default_coordinates(model: SymbolicModel) -> tuple[tuple[str, sp.Expr], ...]
 
 
 def error_dynamics(model: SymbolicModel) -> ErrorDynamics:
-    """Derive and check the exact split zdot = A z + E w (certification doc, section 3).
+    """Derive and check the exact split zdot = A z + E w (docs/method.md, section 3).
 
     Raises
     ------

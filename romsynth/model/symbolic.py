@@ -1,4 +1,4 @@
-"""Stage 1: the symbolic model derived from a problem (certification doc, section 1).
+"""Stage 1: the symbolic model derived from a problem (docs/method.md, section 1).
 
 - the projection Jacobian dpi/dx and the projected dynamics (dpi/dx) F(x, u)
   (eq. projected-reduced-order-model);
@@ -136,7 +136,7 @@ class SymbolicModel:
 
 
 def derive_model(problem: Problem) -> SymbolicModel:
-    """Derive the symbolic model of a problem (certification doc, section 1)."""
+    """Derive the symbolic model of a problem (docs/method.md, section 1)."""
     fom, rom = problem.fom, problem.rom
     x = fom.states
     jacobian = Matrix(rom.state_projection.jacobian(x))

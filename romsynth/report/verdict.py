@@ -28,8 +28,8 @@ LABEL_WORDS = {
     "sampled": "a sampled or locally optimised value: evidence, not proof",
 }
 
-# What usually has to change when a condition fails (docs/certificate.md and the
-# certification doc); the certificate's detail gives the numbers.
+# What usually has to change when a condition fails (docs/certificate.md and
+# docs/method.md); the certificate's detail gives the numbers.
 REMEDIES = {
     "route": "a certificate route that is implemented (lmi, local or empirical)",
     "interface_synthesis": "an interface synthesis method that applies (see the detail)",

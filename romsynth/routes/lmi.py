@@ -1,4 +1,4 @@
-"""The LMI route: V = z'Pz from the bounded-real decay LMI (certification doc, section 3).
+"""The LMI route: V = z'Pz from the bounded-real decay LMI (docs/method.md, section 3).
 
 For a trial decay rate lambda, solve
 

@@ -1,4 +1,4 @@
-"""The SOS route: a polynomial simulation function V(z) (certification doc, section 3).
+"""The SOS route: a polynomial simulation function V(z) (docs/method.md, section 3).
 
 Error dynamics zdot = f(z) + E w, f polynomial with rational coefficients and f(0) = 0, E a
 constant rational p x q matrix (q = 0: no w), tracking error C z, optional box domain

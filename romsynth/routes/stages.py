@@ -1,7 +1,7 @@
 """The stages the LMI, local and SOS routes contribute (``Route.stages``).
 
 - :class:`ErrorDynamicsStage`: the exact error dynamics zdot = A z + E w (+ phi) and
-  psi(x) - r = C z (certification doc, section 3), by the route's ``derive``;
+  psi(x) - r = C z (docs/method.md, section 3), by the route's ``derive``;
 - :class:`StabilityStage`: the fastest certifiable decay -2 max Re eig(A) exceeds alpha
   (else the gain condition lambda >= alpha + eps mu / (4 rho) cannot hold);
 - :class:`SectorStage` (local route): ||phi|| <= L ||z|| (+ L_w ||w||), or row-wise

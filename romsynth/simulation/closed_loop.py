@@ -1,4 +1,4 @@
-"""Closed-loop simulation of FOM + interface + ROM filter + kappa_d (certification doc, sec. 6).
+"""Closed-loop simulation of FOM + interface + ROM filter + kappa_d (docs/method.md, sec. 6).
 
 The closed loop xdot = F(x, k(x, r, r_ff)) with r = kappa(pi(x)) and
 r_ff = J_kappa(pi(x)) (f(pi(x)) + g(pi(x)) psi(x)) is compiled once into a casadi Function

@@ -1,5 +1,5 @@
 """The SOS layer: exact polynomials, Newton-polytope bases, SOS programs on cvxpy and exact
-a posteriori checks of their Gram matrices (certification doc, sections 3, 4 and 7).
+a posteriori checks of their Gram matrices (docs/method.md, sections 3, 4 and 7).
 
 Importing this package does not import cvxpy (the solver is imported when an
 :class:`SosProgram` is built), so the exact checks can run where no solver is installed.

@@ -24,7 +24,7 @@ nullity k iff t^k divides it and the remaining coefficients alternate strictly i
 functions of the positive eigenvalues). The characteristic polynomial is computed exactly by
 python-flint. A margin s > 0 is proved by the same test on G - s I.
 
-Only a passed check may be labelled ``sdp+check`` (certification doc, section 7).
+Only a passed check may be labelled ``sdp+check`` (docs/method.md, section 7).
 """
 
 from __future__ import annotations

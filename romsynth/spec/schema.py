@@ -100,7 +100,7 @@ class CombineSection(_Strict):
 
 
 class FilterSection(_Strict):
-    """The ROM safety filter kappa built from kappa_d (certification doc, section 2)."""
+    """The ROM safety filter kappa built from kappa_d (docs/method.md, section 2)."""
 
     kind: Literal["qp", "softplus", "gaussian", "sontag", "half_sontag"]
     tau: Expr | None = Field(
@@ -227,7 +227,7 @@ class EmpiricalOptions(_Strict):
 
 
 class CertificateSection(_Strict):
-    """The certificate route and its domain (certification doc, sections 3 and 4)."""
+    """The certificate route and its domain (docs/method.md, sections 3 and 4)."""
 
     route: Literal["lmi", "local", "sos", "empirical"] = Field(
         description="the route that proves the certificate ('given', a declared V, is not "

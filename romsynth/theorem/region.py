@@ -4,7 +4,7 @@
   (y, z) (:class:`DeltaOnZ`) and bounded per simulation function over Y_c x
   {z'Pz <= beta_cap} (:func:`delta_over_ellipsoid`);
 - A0 >= sup ||J_kappa (f + g kappa)||, A1 >= sup ||J_kappa g||_2, A2 >= sup ||J_kappa||_2,
-  which bound w = rdot - r_ff (certification doc, section 4);
+  which bound w = rdot - r_ff (docs/method.md, section 4);
 - the ISSf separation inf max(||L_g h||^2, -b) > 0 (eq. (issf-rom) holds strictly).
 
 Each bound is a :class:`~romsynth.certificate.records.Quantity`: a sound upper bound

@@ -6,7 +6,7 @@ here only the choices are made:
 - :func:`sweep`: the route's program solved at decay rates lambda in (alpha, lambda_max),
   every answer checked exactly, then the edge of feasibility refined by bisection;
 - :func:`conclude`: the fixed point between c and the region Y_cbar the bounds are taken
-  over (certification doc, section 2): a candidate cbar is accepted only when c <= cbar;
+  over (docs/method.md, section 2): a candidate cbar is accepted only when c <= cbar;
 - :func:`capped_outcome`: when d depends on the error z, delta is bounded over
   Y_c x {z'Pz <= beta_cap} and beta <= beta_cap is required (a second fixed point).
 
@@ -172,7 +172,7 @@ def _fmt(value: Fraction | float | None) -> str:
 
 
 def conclude(s, candidates) -> Final:
-    """The fixed point between c and Y_c (certification doc, section 2).
+    """The fixed point between c and Y_c (docs/method.md, section 2).
 
     A candidate cbar is accepted only when the bounds computed over Y_cbar give
     c <= cbar. Candidates start at the largest cbar clear of the infeasible set

@@ -1,4 +1,4 @@
-"""Validation by simulation: try to refute a certificate (certification doc, section 6).
+"""Validation by simulation: try to refute a certificate (docs/method.md, section 6).
 
 Starts are sampled in W = {B + c >= 0} intersected with Omega_beta (its boundary included)
 through the coordinates (y, z): y in Y_c, z on or inside the ellipsoid

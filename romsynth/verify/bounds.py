@@ -1,7 +1,7 @@
 """The bounds behind wbar and the ISSf separation, re-bounded with verify's own arithmetic.
 
 Every bound is re-bounded by ``romsynth.verify.enclose`` over the recorded region
-Y_cbar = {y in Y : h(y) >= -cbar} and must not exceed the claim (certification doc,
+Y_cbar = {y in Y : h(y) >= -cbar} and must not exceed the claim (docs/method.md,
 section 4; Theorem 2). Claims re-checked:
 
 - ``bound_delta``: delta >= sup ||d|| (Theorem 2's delta), exactly 0 when d = 0 is proved

@@ -1,4 +1,4 @@
-"""The error dynamics, rebuilt from the problem (certification doc, section 3).
+"""The error dynamics, rebuilt from the problem (docs/method.md, section 3).
 
 Claims re-checked (condition ``linear_error_dynamics`` of the certificate):
 

@@ -1,4 +1,4 @@
-"""The local route's sector bound on the remainder phi, re-bounded (certification doc, sec. 3).
+"""The local route's sector bound on the remainder phi, re-bounded (docs/method.md, sec. 3).
 
 Claims re-checked:
 

@@ -10,7 +10,7 @@ condition's value and margin the rebuilt ones):
 - ``gain_condition`` (eq. (gain-conditions)): 0 < mu <= mu_max = 4 rho (lambda - alpha)/eps,
   and ``alpha_max`` = lambda - eps mu / (4 rho);
 - ``inflation`` (Theorem 2): c = (sigma delta^2/4 + iota/mu)/alpha; ``region_closure``
-  (certification doc, section 2): c <= cbar; ``beta_within_cap``: beta <= beta_cap;
+  (docs/method.md, section 2): c <= cbar; ``beta_within_cap``: beta <= beta_cap;
 - ``omega_in_domain`` (Definition 1, Omega_beta in D): max_i beta (P^-1)_ii / bound_i^2
   <= 1 with the exact inverse of P; ``w_in_box`` (local route, phi depends on w):
   wbar <= w_bound, the box of L and L_w.
