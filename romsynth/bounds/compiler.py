@@ -463,7 +463,9 @@ class FloatFunction:
         # Common subexpression elimination: the printed code of a large expression DAG (a
         # Jacobian of a filter) is otherwise the expanded tree, slow to build and to run.
         # scipy supplies the special functions (erf, erfc) that plain numpy lacks.
-        self._fn = sympy.lambdify(tuple(symbols), list(exprs), modules=["numpy", "scipy"], cse=True)
+        self._fn = sympy.lambdify(
+            tuple(symbols), list(exprs), modules=["numpy", "scipy"], cse=True, dummify=True
+        )
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Evaluate at ``points`` of shape ``(N, d)``; returns ``(N, k)``, NaN where undefined."""

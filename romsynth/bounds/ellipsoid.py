@@ -36,6 +36,8 @@ from fractions import Fraction
 import numpy as np
 import sympy
 
+from romsynth.core import symbols
+
 __all__ = ["Ellipsoid", "EllipsoidMap", "ellipsoid_map"]
 
 _SCALES = (1e-12, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2)
@@ -223,7 +225,9 @@ def ellipsoid_map(ellipsoid: Ellipsoid | tuple, prefix: str = "_u") -> Ellipsoid
             M = sympy.ImmutableMatrix(
                 k, k, [sympy.Rational(v.numerator, v.denominator) for row in Mq for v in row]
             )
-            u = tuple(sympy.Symbol(f"{prefix}{z.name}", real=True) for z in ell.symbols)
+            u = tuple(
+                symbols.internal(f"{prefix.lstrip('_')}{z.name}", real=True) for z in ell.symbols
+            )
             return EllipsoidMap(ell, u, M, s)
     raise ValueError(
         "could not prove that the unit-ball image covers the ellipsoid (P is too badly "

@@ -40,6 +40,7 @@ import mpmath
 import numpy as np
 import sympy as sp
 
+from romsynth.core import symbols
 from romsynth.emit.functions import CertificateData
 from romsynth.filters.rom import RomFilter, multiplier_phi
 from romsynth.spec.problem import Problem
@@ -105,7 +106,7 @@ class _Coefficient:
 
 def coefficient_forms(kind: str, tau: sp.Expr | None) -> tuple[sp.Expr, sp.Expr, tuple]:
     """The exact coefficient c(N, s) for N < 0 and for N >= 0, and the symbols (N, s)."""
-    N, s = sp.symbols("N s", real=True)
+    N, s = symbols.internal("N", real=True), symbols.internal("s", real=True)
     if kind == "qp":
         return sp.Integer(0), N / s, (N, s)
     if kind == "softplus":
@@ -133,7 +134,7 @@ def check_coefficient(kind: str, tau: sp.Expr | None, points: int = 24, seed: in
     Guards the reference against a transcription error: the forms must agree with the
     filter module's own definition of phi (``multiplier_phi``) at 32 digits.
     """
-    u = sp.Symbol("u", real=True)
+    u = symbols.internal("u", real=True)
     phi = sp.lambdify([u], multiplier_phi(kind, u, tau), modules="mpmath", dummify=True)
     coef = _coefficient(kind, tau)
     rng = np.random.default_rng(seed)

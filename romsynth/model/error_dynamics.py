@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from romsynth.core import symbols
 from romsynth.core.errors import RomsynthError
 from romsynth.model.symbolic import SymbolicModel
 
@@ -136,7 +137,7 @@ def error_dynamics(model: SymbolicModel) -> ErrorDynamics:
             "the error coordinates depend on the feed-forward r_ff, which would bring its "
             "derivative into w: not supported by this route yet"
         )
-    rdot = tuple(sp.Symbol(f"{s.name}_dot", real=True) for s in r)
+    rdot = symbols.rates(r)
     zdot = Matrix(T.jacobian(x) * model.closed_loop + T.jacobian(r) * Matrix(rdot))
     variables = tuple(x) + tuple(r) + tuple(r_ff) + rdot
     G, g0 = _affine(zdot, variables, "zdot", coords)
@@ -231,11 +232,11 @@ def _output_map(model: SymbolicModel, variables, coord_part: Matrix, coords, wid
 
 def _disturbance(E_rdot: Matrix, E_ff: Matrix, r, r_ff) -> tuple[Matrix, str, tuple[str, ...]]:
     if E_ff.shape[1] and (E_rdot + E_ff).is_zero_matrix:
-        names = tuple(f"{s.name}_dot - {f.name}" for s, f in zip(r, r_ff, strict=True))
+        names = tuple(f"{symbols.rate_name(s)} - {f.name}" for s, f in zip(r, r_ff, strict=True))
         return Matrix(E_rdot), "jkd", names
     if not E_ff.shape[1] or E_ff.is_zero_matrix:
-        return Matrix(E_rdot), "rdot", tuple(f"{s.name}_dot" for s in r)
-    names = tuple(f"{s.name}_dot" for s in r) + tuple(f.name for f in r_ff)
+        return Matrix(E_rdot), "rdot", tuple(symbols.rate_name(s) for s in r)
+    names = tuple(symbols.rate_name(s) for s in r) + tuple(f.name for f in r_ff)
     return Matrix(Matrix.hstack(E_rdot, E_ff)), "rdot_and_rff", names
 
 
@@ -264,7 +265,7 @@ def open_loop_error_dynamics(model: SymbolicModel) -> OpenLoopErrorDynamics:
         bounds = (None,) * len(coords)
     x, r, u = p.fom.states, p.interface.reference, p.fom.inputs
     T = Matrix([e for _, e in coords])
-    rdot = tuple(sp.Symbol(f"{s.name}_dot", real=True) for s in r)
+    rdot = symbols.rates(r)
     zdot = Matrix(T.jacobian(x) * p.fom.dynamics + T.jacobian(r) * Matrix(rdot))
     variables = tuple(x) + tuple(r) + tuple(u) + rdot
     G, g0 = _affine(zdot, variables, "zdot (open loop)", coords)

@@ -79,7 +79,7 @@ def disc_of(name: str, h: sp.Expr, y: tuple[sp.Symbol, sp.Symbol]) -> Disc | Non
 
 
 def _field(expr: sp.Expr, y: tuple[sp.Symbol, ...]) -> Field:
-    func = sp.lambdify(y, expr, "numpy")
+    func = sp.lambdify(y, expr, "numpy", dummify=True)
 
     def evaluate(u: np.ndarray, v: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
@@ -89,7 +89,9 @@ def _field(expr: sp.Expr, y: tuple[sp.Symbol, ...]) -> Field:
 
 
 def _projection(problem) -> Callable[[np.ndarray], np.ndarray]:
-    func = sp.lambdify(problem.fom.states, list(problem.rom.state_projection), "numpy")
+    func = sp.lambdify(
+        problem.fom.states, list(problem.rom.state_projection), "numpy", dummify=True
+    )
 
     def project(X: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(np.asarray(X, float))

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from romsynth.core import symbols
 from romsynth.model.error_dynamics import RouteRefusal, _disturbance
 from romsynth.model.symbolic import SymbolicModel
 
@@ -91,7 +92,7 @@ def local_error_dynamics(model: SymbolicModel) -> LocalErrorDynamics:
     chart = tuple(p.certificate.chart or ())
     _check_chart_invariant(p, chart)
     inverse = _inverse_map(p, T, z, chart)
-    rdot = [sp.Symbol(f"{s.name}_dot", real=True) for s in r]
+    rdot = list(symbols.rates(r))
     G = _error_field(model, T, z, rdot, r_ff, inverse)
     A, E_rdot, E_ff, phi = _split_linear(G, z, rdot, r_ff)
     uses_w = bool(phi.free_symbols & set(rdot + r_ff))
@@ -162,7 +163,7 @@ def _disturbance_in_phi(p, phi, E_rdot, E_ff, r, rdot, r_ff):
         )
     E = Matrix(Matrix.hstack(E_rdot, E_ff)) if r_ff else E_rdot
     w_kind = "rdot_and_rff" if r_ff else "rdot"
-    w_names = tuple(f"{s.name}_dot" for s in r) + tuple(f.name for f in r_ff)
+    w_names = tuple(symbols.rate_name(s) for s in r) + tuple(f.name for f in r_ff)
     return E, w_kind, w_names, tuple(w_all) if r_ff else tuple(rdot)
 
 

@@ -34,7 +34,7 @@ class StartMap:
         if any(solution[s].free_symbols & set(r_ff) for s in x):
             self.ok, self.reason = False, "the start map depends on r_ff: not sampled"
             return
-        self._f = sp.lambdify([y, z, r], [solution[s] for s in x], "numpy")
+        self._f = sp.lambdify([y, z, r], [solution[s] for s in x], "numpy", dummify=True)
 
     def __call__(self, y: np.ndarray, z: np.ndarray, r: np.ndarray) -> np.ndarray:
         return np.array(self._f(list(y), list(z), list(r)), dtype=float)

@@ -91,7 +91,7 @@ def _h_min_on_box(s, box: dict) -> float:
     lo = np.array([b[0] for b in box.values()])
     hi = np.array([b[1] for b in box.values()])
     pts = lo + (hi - lo) * rng.random((4096, len(lo)))
-    f = sp.lambdify(s.problem.rom.states, s.rom_filter.h, "numpy")
+    f = sp.lambdify(s.problem.rom.states, s.rom_filter.h, "numpy", dummify=True)
     values = np.asarray(f(*pts.T), dtype=float)
     return float(np.min(values))
 
@@ -292,7 +292,7 @@ class DeltaOnZ:
         u = rng.standard_normal((64 * k, k))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
         u = np.vstack([u, u[: 16 * k] * rng.random((16 * k, 1)), np.zeros((1, k))])
-        f = sp.lambdify(self.y + self.z, list(self.forms[0]), "numpy")
+        f = sp.lambdify(self.y + self.z, list(self.forms[0]), "numpy", dummify=True)
 
         def estimate(P, cap: Fraction) -> float:
             if not len(ys):
@@ -318,7 +318,7 @@ class DeltaOnZ:
         ys = lo + (hi - lo) * rng.random((max(64, 400 * n), n))
         corners = np.array(np.meshgrid(*[[a, b] for a, b in zip(lo, hi, strict=True)]))
         ys = np.vstack([ys, corners.reshape(n, -1).T])
-        h = sp.lambdify(self.y, self.h, "numpy")
+        h = sp.lambdify(self.y, self.h, "numpy", dummify=True)
         with np.errstate(all="ignore"):
             hv = np.broadcast_to(np.asarray(h(*ys.T), dtype=float), (len(ys),))
         return ys[hv >= -cbar]

@@ -32,7 +32,7 @@ def goal_tolerance(problem: Problem) -> float:
 
 
 def _projections(problem: Problem, x: np.ndarray) -> np.ndarray:
-    pi = sp.lambdify(problem.fom.states, list(problem.rom.state_projection), "numpy")
+    pi = sp.lambdify(problem.fom.states, list(problem.rom.state_projection), "numpy", dummify=True)
     columns = [np.broadcast_to(np.asarray(v, float), x.shape[:1]) for v in pi(*x.T)]
     return np.stack(columns, axis=1)
 

@@ -27,6 +27,7 @@ from fractions import Fraction
 
 import sympy as sp
 
+from romsynth.core import symbols
 from romsynth.model.symbolic import SymbolicModel
 from romsynth.verify import sector
 from romsynth.verify.session import Session
@@ -94,7 +95,7 @@ def _zdot(model: SymbolicModel, T: sp.Matrix) -> tuple[sp.Matrix, list[sp.Symbol
     """zdot = dT/dx F(x, k(x, r, r_ff)) + dT/dr rdot, with rdot free symbols."""
     p = model.problem
     x, r = list(p.fom.states), list(p.interface.reference)
-    rdot = [sp.Symbol(f"{s.name}_dot", real=True) for s in r]
+    rdot = list(symbols.rates(r))
     zdot = T.jacobian(x) * sp.Matrix(model.closed_loop) + T.jacobian(r) * sp.Matrix(rdot)
     return zdot, rdot
 
@@ -223,9 +224,9 @@ def _check_coordinate_record(ck: Session, model: SymbolicModel, dyn: Dynamics) -
     p = model.problem
     r, r_ff = p.interface.reference, p.interface.feedforward or ()
     if dyn.kind == "jkd":
-        names = [f"{s.name}_dot - {f.name}" for s, f in zip(r, r_ff, strict=True)]
+        names = [f"{symbols.rate_name(s)} - {f.name}" for s, f in zip(r, r_ff, strict=True)]
     else:
-        names = [f"{s.name}_dot" for s in r]
+        names = [symbols.rate_name(s) for s in r]
         names += [f.name for f in r_ff] if dyn.kind == "rdot_and_rff" else []
     components = ck.records["disturbance"].get("components")
     ck.require(
