@@ -4,7 +4,7 @@
 # Where it comes from: the paper's framework (Cohen et al., "Safety-Critical Controller
 # Synthesis with Reduced-Order Models", Sections III-IV) with a non-exact ROM, like
 # problems/current_drift.yaml, except that here d depends on the velocity, not on the
-# projected position. Certification doc, section 4: delta = sup over Omega_beta of ||d||.
+# projected position. docs/method.md, section 4: delta = sup over Omega_beta of ||d||.
 # FOM: position p, velocity v, acceleration input a:
 #   p' = v + cd v^2,  v' = a.
 # The speed-squared term is an unmodelled velocity-dependent drift (a slip or odometry

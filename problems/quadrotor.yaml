@@ -41,15 +41,15 @@
 # row of phi) get further. With kR = 10, vmax = 0.1, alpha = 0.25, epsilon = 100,
 # half_sontag tau = 0.001, the start moving at kappa(y0) = (0.0539, 0.0017) m/s, the domain
 # |v - r| <= 0.15, |pz - z0| <= 0.1, |vz| <= 0.12, |q_vec| <= 0.015, |w_i| <= 0.25: the row-wise
-# sector LMI passes (54 entries, largest 2.39), lambda = 0.906, gamma = 2.01, A1 = 0.231
-# (sampled 0.229), the small-gain factor is 0.487 and the beta fixed point closes for
-# cbar <= 0.014, but the inflation is c = 0.279 at cbar = 0.0035 (c must not exceed cbar, and
-# 0.279 > r_o^2 = 0.25 would reach the obstacle's centre): c ~ epsilon gamma wbar^2 /
+# sector LMI passes (54 entries, largest 2.40), lambda = 0.906, gamma = 2.13, A1 = 0.231
+# (sampled 0.229), the small-gain factor is 0.501 and the beta fixed point closes for
+# cbar <= 0.014, but the inflation is c = 0.313 at cbar = 0.0035 (c must not exceed cbar, and
+# 0.313 > r_o^2 = 0.25 would reach the obstacle's centre): c ~ epsilon gamma wbar^2 /
 # (4 alpha (lambda - alpha)), and a smaller epsilon makes ||J_kappa|| and wbar grow (tau = 0.1:
 # A1 = 0.60, small-gain factor 1.26; tau = 0.5: 2.65; q bounds 0.03: Omega_beta no longer fits,
-# beta >= 0.12 against 0.018). No certified variant was found: none is shipped. Reproduce:
-# edit this file as above, add `local: {sector: rows}` under certificate, and run
-# romsynth certify (about 5 min, the 54 entry bounds).
+# beta >= 0.12 against 0.018). No certified variant was found. The row-wise design is
+# problems/variants/quadrotor_rows.yaml (NOT CERTIFIED; romsynth certify takes about 5 min,
+# the 54 entry bounds; its exact numbers are in tests/data/exact_fields/quadrotor_rows.json).
 # Goal (start.goal = (5, 0.1), for the report; the design is unchanged since it does not
 # certify): simulated from the start, the run comes within the goal tolerance (0.27 m)
 # after 8.4 s but does not stay: the half-Sontag correction with tau = 0.1, which does not

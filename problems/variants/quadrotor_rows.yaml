@@ -7,10 +7,11 @@
 # cascade has -2 max Re eig A = 1 = alpha), vmax = 0.1 m/s, alpha = 0.25, epsilon = 100 and
 # half_sontag tau = 0.001 (these keep ||J_kappa|| small: A1 = 0.231), the start moving at
 # kappa(y0) so that V(x0) ~ 0, a domain of 1.5 cm/s-scale errors and 0.015 quaternion units.
-# Measured: lambda = 0.906, gamma = 2.01, small-gain factor 0.487, the beta fixed point closes
-# for cbar <= 0.014, but the inflation c = 0.279 at cbar = 0.0035 exceeds cbar (and r_o^2).
+# Measured: lambda = 0.906, gamma = 2.13, small-gain factor 0.501, the beta fixed point closes
+# for cbar <= 0.014, but the inflation c = 0.313 at cbar = 0.0035 exceeds cbar (and r_o^2).
 # c ~ epsilon gamma wbar^2 / (4 alpha (lambda - alpha)): lowering epsilon raises ||J_kappa||.
-# This file is not in problems/ itself, so the test suite does not run it.
+# The default test suite does not certify it (minutes of bounds): its exact fields are pinned
+# in tests/data/exact_fields/quadrotor_rows.json and checked with python -m pytest -m slow.
 name: quadrotor_rows
 description: Quadrotor (paper Example 1/2), geometric velocity tracker, cylinder obstacle.
 

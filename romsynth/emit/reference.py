@@ -1,8 +1,8 @@
 """The high-precision reference the emitted code is checked against (mpmath, 32 digits).
 
 The reference evaluates exact symbolic objects, independently of the casadi graph the code
-was printed from, re-derived from the problem's declarations as in the certification
-doc, section 2:
+was printed from, re-derived from the problem's declarations as in docs/method.md,
+section 2:
 
 - h (the plain log-sum-exp composition), grad h, a = L_g h, s = ||a||^2,
   b = -L_f h - alpha h + s/eps [+ ||grad h||^2/sigma] and N = b - a . kappa_d by sympy

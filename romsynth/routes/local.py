@@ -1,4 +1,4 @@
-"""The local LMI route: zdot = A z + E w + phi(z, w) with a sector bound (cert. doc, sec. 3).
+"""The local LMI route: zdot = A z + E w + phi(z, w) with a sector bound (docs/method.md, sec. 3).
 
 When the error dynamics are not exactly linear, write them in the error coordinates,
 
