@@ -95,12 +95,15 @@ class CertifyResult:
     run
         The certify run: ``run.context`` holds the products (the problem with its
         synthesized interface, the model, the ROM filter, the error dynamics).
+    report
+        ``folder/report.html`` when the report was written; None when ``report=False``.
     """
 
     certificate: Certificate
     folder: Path
     code_ok: bool | None
     run: CertifyRun
+    report: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -256,7 +259,12 @@ def certify(
     stage = (code_stage or default_code_stage) if code else None
     certificate = _write_folder(run, out, problem.source.path, _Writing(stage, report, label))
     run = dataclasses.replace(run, certificate=certificate)  # the certificate as written
-    return CertifyResult(certificate, out, True if code else None, run)
+    return CertifyResult(certificate, out, True if code else None, run, _html(out, report))
+
+
+def _html(out: Path, report: bool) -> Path | None:
+    """The report page certify wrote (None when ``report=False``)."""
+    return out / "report.html" if report else None
 
 
 def _staged(progress: Callable[[str], None] | None) -> Callable[[str], None]:
@@ -265,7 +273,7 @@ def _staged(progress: Callable[[str], None] | None) -> Callable[[str], None]:
 
     def staged(line: str) -> None:
         if line.startswith("["):
-            report_stage(line.split("] ", 1)[-1])
+            report_stage(line.split("] ", 1)[-1].removeprefix("stage: "))
         if progress is not None:
             progress(line)
 
@@ -286,20 +294,21 @@ def _write_folder(run: CertifyRun, out: Path, problem_file: str, stages: _Writin
     from romsynth.core.output import OutputFolder
 
     certificate = run.certificate
-    report_stage("writing the output folder")
+    stage = run.context.stage  # a timed start line on the progress callback, and the stage
+    stage("stage: writing the output folder (certificate.json, data/)")
     with OutputFolder(out, label=stages.label) as folder:
         (folder.path / "certificate.json").write_text(certificate.to_json())
         if certificate.status in ("certified", "empirical"):
             from romsynth.validation.nominal import write_nominal
 
-            report_stage("simulating the nominal run for the report")
+            stage("stage: simulating the nominal run for the report")
             ctx = run.context
             write_nominal(folder.path, ctx.problem, certificate, rom_filter=ctx.rom_filter)
         from romsynth.validation.trajectories import write_validation
 
         write_validation(folder.path, run.context.validation, certificate)
         if stages.code_stage is not None:
-            report_stage("emitting and checking the controller code")
+            stage("stage: emitting and checking the controller code (C99 and Python)")
             certificate, ok = stages.code_stage(folder.path, run.context, certificate)
             (folder.path / "certificate.json").write_text(certificate.to_json())
             if not ok:
@@ -308,7 +317,7 @@ def _write_folder(run: CertifyRun, out: Path, problem_file: str, stages: _Writin
                     f"({certificate.code.reason if certificate.code else ''}); nothing was written"
                 )
         if stages.report:
-            report_stage("writing the report")
+            stage("stage: writing the report (report.html, report.md)")
             from romsynth.report import write_report as write
 
             write(folder.path, problem_file)

@@ -1,9 +1,17 @@
 """The ``romsynth`` command line. Thin: it parses arguments, calls :mod:`romsynth.api` and
 prints (progress lines, the certificate summary, errors and exit codes).
 
-Exit codes: 0 success, 1 ran but negative, 2 bad input, 3 solver or internal failure.
-Every command runs in a worker under ``--timeout`` and ``--memory``
-(:mod:`romsynth.core.limits`), loading included.
+Exit codes (:data:`EXIT_CODES`; each command's ``--help`` lists its own): 0 success
+(certify: certified; verify: verified), 1 ran to the end with a negative answer, 2 bad
+input (a problem or certificate file, an argument, an output folder romsynth may not
+write), 3 solver or internal failure, a code mismatch, or a limit (``--timeout``,
+``--memory``, disk, a killed worker, an interrupt). A reader that closes the pipe
+(``romsynth inspect p.yaml | head -1``) ends the command quietly with exit 0.
+
+With ``--json`` the results are JSON on stdout, and so is an error: one object
+``{"error", "exit", "file", "line", "field"}`` (null when unknown) instead of the line
+on stderr; the exit codes are the same. Every command runs in a worker under
+``--timeout`` and ``--memory`` (:mod:`romsynth.core.limits`), loading included.
 """
 
 from __future__ import annotations
@@ -24,7 +32,79 @@ from romsynth.core.errors import (
     RomsynthError,
 )
 
-__all__ = ["main"]
+__all__ = ["main", "EXIT_CODES"]
+
+#: what each exit code means, per command (printed by ``--help``; the README says the same)
+EXIT_CODES = {
+    "inspect": ("0  described", "1  the requested interface synthesis does not apply",
+                "2  bad input: the problem file (file, line, field and what was expected)"),
+    "certify": ("0  certified",
+                "1  not certified, refuted by validation, or empirical (no proof)",
+                "2  bad input: the problem file, --interface, or an output folder romsynth\n"
+                "   may not replace (nothing is written)"),
+    "verify": ("0  verified: every claim of a certifying certificate re-established",
+               "1  a check fails, or the certificate claims no guarantee (CONFIRMED NOT\n"
+               "   CERTIFIED or REJECTED)",
+               "2  bad input: a malformed certificate (its JSON path) or problem file"),
+    "simulate": ("0  simulated (each run says SAFE or UNSAFE)",
+                 "2  bad input: the problem file, --alpha, --start, or the output folder"),
+    "emit": ("0  code written and checked",
+             "2  bad input: the problem file or an output folder romsynth may not write"),
+    "report": ("0  report written",
+               "2  bad input: a folder romsynth does not own, or whose certificate or data\n"
+               "   cannot be read"),
+    "schema": ("0  printed",),
+}  # fmt: skip
+_FAILURE = {
+    "certify": "3  solver or internal failure, code that does not compute what was certified,",
+    "emit": "3  internal failure, the emitted code does not compute what the problem defines,",
+    "schema": "3  internal failure",
+}
+_LIMITS = (
+    "\n   or a limit: --timeout, --memory, a full disk, a killed worker, an interrupt"
+    "\n   (one sentence naming the stage)"
+)
+_EXAMPLES = {
+    "inspect": "romsynth inspect problems/double_integrator.yaml",
+    "certify": "romsynth certify problems/double_integrator.yaml --out reports/di",
+    "verify": "romsynth verify reports/di/certificate.json problems/double_integrator.yaml",
+    "simulate": "romsynth simulate problems/quadrotor.yaml --alpha 2,1,0.5 --horizon 12",
+    "emit": "romsynth emit problems/double_integrator.yaml --out reports/di",
+    "report": "romsynth report reports/di",
+    "schema": "romsynth schema > problem.schema.json",
+}
+
+# --json was asked for: errors are one JSON object on stdout (set by main, kept by the worker)
+_json_errors = False
+
+
+def _epilog(command: str) -> str:
+    """A command's --help epilog: an example and its exit codes."""
+    failure = _FAILURE.get(command, "3  solver or internal failure,")
+    codes = (*EXIT_CODES[command], failure + ("" if command == "schema" else _LIMITS))
+    lines = "\n".join("  " + c.replace("\n", "\n  ") for c in codes)
+    return f"Example:\n  {_EXAMPLES[command]}\n\nExit codes:\n{lines}"
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Help with each option's default (unless the help says it or there is none) and an
+    epilog kept as written (the example and the exit codes)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, whose usage errors are JSON on stdout when --json was given (exit 2)."""
+
+    def error(self, message: str):  # noqa: ANN201 - argparse's signature
+        if _json_errors:
+            _say_error(f"romsynth: error: {self.prog}: {message}", EXIT_BAD_INPUT)
+            self.exit(EXIT_BAD_INPUT)
+        super().error(message)
 
 
 def _default(function, name: str):
@@ -36,15 +116,79 @@ def _stderr(line: str) -> None:
     print(line, file=sys.stderr)
 
 
+# --------------------------------------------------------------------------- errors
+def _say_error(line: str, code: int, exc: BaseException | None = None) -> None:
+    """An error: the line on stderr, or with --json one JSON object on stdout."""
+    if not _json_errors:
+        print(line, file=sys.stderr)
+        return
+    from romsynth.core.errors import ProblemError
+
+    located = exc if isinstance(exc, ProblemError) else None
+    message = located.message if located is not None else line.removeprefix("romsynth: ")
+    record = {
+        "error": message.removeprefix("error: "),
+        "exit": code,
+        "file": None if located is None else located.file,
+        "line": None if located is None else located.line,
+        "field": (located.path or None) if located is not None else None,
+    }
+    print(json.dumps(record), flush=True)
+
+
+def _failed(exc: Exception, args: argparse.Namespace, after: str, nested_input: bool) -> int:
+    """Report a failure of the command; its exit code. ``after`` ends an internal failure's
+    sentence (what was not written); ``nested_input``: RecursionError is bad input."""
+    from romsynth.core.limits import failure_sentence
+
+    if isinstance(exc, RomsynthError):
+        located = _located(exc, getattr(args, "problem", None))
+        _say_error(f"romsynth: error: {located}", exc.exit_code, located)
+        return exc.exit_code
+    if nested_input and isinstance(exc, RecursionError):
+        _say_error("romsynth: error: input too deeply nested", EXIT_BAD_INPUT)
+        return EXIT_BAD_INPUT
+    sentence = failure_sentence(exc)  # out of memory, disk full, overflow: no traceback
+    if sentence is not None:
+        _say_error(f"{sentence}; {after}", EXIT_INTERNAL)
+        return EXIT_INTERNAL
+    import traceback
+
+    traceback.print_exc()  # an internal failure: exit 3, with the traceback for a bug report
+    _say_error(f"romsynth: internal error (exit 3); {after}", EXIT_INTERNAL)
+    return EXIT_INTERNAL
+
+
+def _silence_output() -> None:
+    """The reader of our output went away ("| head"): later writes, and the interpreter's
+    final flush, go to /dev/null instead of raising BrokenPipeError."""
+    import contextlib
+    import os
+
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), stream.fileno())
+
+
+# --------------------------------------------------------------------------- commands
+def _print_json(record: object) -> None:
+    print(json.dumps(record, allow_nan=False))
+
+
 def _cmd_inspect(args: argparse.Namespace) -> int:
     problem = _load_problem(args.problem)
-    found = api.inspect_problem(problem, latex=args.latex, write=sys.stdout.write)
+    write = None if args.json else sys.stdout.write
+    found = api.inspect_problem(problem, latex=args.latex, write=write)
+    if args.json:
+        _print_json({"problem": problem.name, "text": found.text, "refusal": found.refusal})
     return EXIT_OK if found.refusal is None else EXIT_NEGATIVE
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:
     from romsynth.core.limits import report_stage
 
+    if not args.quiet:
+        _stderr(f"stage: loading the problem file {args.problem}")
     problem = _load_problem(args.problem)  # bad input: exit 2 before any work or file
     out = Path(args.out) if args.out else api.default_out(problem)
     # the whole command runs in the limited worker (main: _run_bounded), loading included;
@@ -52,10 +196,24 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     return _certify_body(args, problem, out, report_stage)
 
 
+def _progress(args: argparse.Namespace):
+    """certify's progress lines on stderr (None with --quiet). A condition's line is left
+    to the summary on stdout, which lists every condition (each is printed once); with
+    --json, which prints no such list, it stays here."""
+    if args.quiet:
+        return None
+    if args.json:
+        return _stderr
+
+    def progress(line: str) -> None:
+        if not line.startswith(("  [holds] ", "  [FAILS] ")):
+            _stderr(line)
+
+    return progress
+
+
 def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
     """Certify (``api.certify``) and print; ``report`` names the stage to a bounded run."""
-    from romsynth.core.limits import failure_sentence
-
     command = "romsynth " + " ".join(sys.argv[1:]) if sys.argv else "romsynth certify"
     options = api.CertifyOptions(
         command=command, validation_starts=args.starts, validation_horizon=args.horizon
@@ -68,31 +226,23 @@ def _certify_body(args: argparse.Namespace, problem, out, report) -> int:
             out,
             validate=not args.no_validate,
             options=options,
-            progress=None if args.quiet else _stderr,
+            progress=_progress(args),
             black_box=black_box,
             label=_out_label(out, args),
             code_stage=lambda folder, context, cert: _emit_into(folder, context, cert),
         )
-    except RomsynthError as exc:
-        print(f"romsynth: error: {_located(exc, args.problem)}", file=sys.stderr)
-        return exc.exit_code
-    except Exception as exc:  # an internal failure: exit 3, with the traceback for a bug report
-        sentence = failure_sentence(exc)  # out of memory, disk full, overflow: no traceback
-        if sentence is not None:
-            print(f"{sentence}; the output folder was not changed", file=sys.stderr)
-            return EXIT_INTERNAL
-        import traceback
-
-        traceback.print_exc()
-        print(
-            "romsynth: internal error (exit 3); the output folder was not changed", file=sys.stderr
-        )
-        return EXIT_INTERNAL
+    except BrokenPipeError:
+        raise  # the reader went away: main ends quietly
+    except Exception as exc:
+        return _failed(exc, args, "the output folder was not changed", nested_input=False)
     certificate = result.certificate
     if args.json:
-        print(certificate.summary_line())
+        record = json.loads(certificate.summary_line())
+        record["certificate"] = str(out / "certificate.json")
+        record["report"] = None if result.report is None else str(result.report)
+        _print_json(record)
     else:
-        _print_certificate(certificate, out)
+        _print_certificate(certificate, out, result.report)
     return EXIT_OK if certificate.status == "certified" else EXIT_NEGATIVE
 
 
@@ -124,19 +274,26 @@ def _cmd_emit(args: argparse.Namespace) -> int:
     problem = _load_problem(args.problem)
     out = Path(args.out) if args.out else api.default_out(problem)
     result = api.emit(problem, out, label=_out_label(out, args))
-    check, digest = result.check, result.certificate_digest
+    check, digest, match = result.check, result.certificate_digest, result.match
     worst = max(check.worst_error.values()) if check.worst_error else 0.0
+    if args.json:
+        _print_json({
+            "status": check.status, "worst_error": worst, "tolerance": check.tolerance,
+            "points": check.points, "folder": str(result.folder), "certificate_digest": digest,
+            "matches_certificate": None if match is None else match.ok,
+        })  # fmt: skip
+        return EXIT_OK
     print(
         f"code: {check.status}; worst scaled error {worst:.3g} (tolerance {check.tolerance:.0e})"
         f" on {check.points} points; written to {result.folder}"
     )
-    if result.match is not None:  # certificate.json is never changed by emit
-        if result.match.ok:
+    if match is not None:  # certificate.json is never changed by emit
+        if match.ok:
             print(f"certificate digest {digest}: code/ matches the certificate's code record")
         else:
             print(
                 f"note: the code carries certificate digest {digest}, but code/ no longer "
-                f"matches the certificate's code record ({result.match.detail}); "
+                f"matches the certificate's code record ({match.detail}); "
                 "certificate.json was not changed, so `romsynth verify` reports DIFFERS "
                 "until `romsynth certify` is run again"
             )
@@ -157,7 +314,9 @@ def _load_callable(spec: str):
         raise SystemExit(f"romsynth: error: --interface {spec}: {exc}") from None
 
 
-def _print_certificate(certificate, out) -> None:
+def _print_certificate(certificate, out, report: Path | None = None) -> None:
+    """The human summary: verdict, sentences, validation, every condition once, the files
+    written (report.html last, when written)."""
     level = "" if certificate.strength is None else f" ({certificate.strength.level})"
     print(f"{certificate.problem}: {certificate.status.upper()}{level}")
     print(certificate.summary)
@@ -172,32 +331,48 @@ def _print_certificate(certificate, out) -> None:
         mark = "holds" if c.holds else "FAILS"
         print(f"  [{mark:5}] {c.key:22} {c.label:9} {c.detail}")
     print(f"written: {out / 'certificate.json'}")
+    if report is not None:
+        print(f"report: {report}")
+
+
+def _verdict(report) -> str:
+    """verify's last line: VERIFIED, REJECTED or CONFIRMED NOT CERTIFIED."""
+    failing = ", ".join(c.key for c in report.checks if not c.holds)
+    if report.negative:  # never exit 0 for a certificate that claims no guarantee
+        if report.ok:
+            return "CONFIRMED NOT CERTIFIED: the certificate's negative verdict was re-checked"
+        return f"REJECTED: the negative verdict does not hold up: {failing}"
+    if report.ok:
+        return "VERIFIED: every condition of the certificate was re-established independently"
+    return f"REJECTED: {failing}"
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
     from romsynth.core.limits import report_stage
 
     def progress(line: str) -> None:
-        print(line)
+        if not args.json:
+            print(line)
         key = line.split("]", 1)[-1].split()  # "  [holds] key detail": the last check
         report_stage(f"verifying (after the check {key[0]})" if key else "verifying")
 
-    print(f"verifying {args.certificate} against {args.problem}")
+    if not args.json:
+        print(f"verifying {args.certificate} against {args.problem}")
     report = api.verify(args.certificate, args.problem, progress=progress)
-    if report.negative:
-        # never exit 0 for a certificate that claims no guarantee
-        if report.ok:
-            print("CONFIRMED NOT CERTIFIED: the certificate's negative verdict was re-checked")
-        else:
-            failing = [c.key for c in report.checks if not c.holds]
-            print(f"REJECTED: the negative verdict does not hold up: {', '.join(failing)}")
-        return EXIT_NEGATIVE
-    if report.ok:
-        print("VERIFIED: every condition of the certificate was re-established independently")
-        return EXIT_OK
-    failing = [c.key for c in report.checks if not c.holds]
-    print(f"REJECTED: {', '.join(failing)}")
-    return EXIT_NEGATIVE
+    code = EXIT_OK if report.ok and not report.negative else EXIT_NEGATIVE
+    if args.json:
+        checks = [
+            {"key": c.key, "holds": c.holds, "detail": c.detail, "field": c.field or None}
+            for c in report.checks
+        ]
+        _print_json({
+            "certificate": args.certificate, "problem": args.problem,
+            "verdict": _verdict(report).split(":", 1)[0], "ok": report.ok,
+            "negative": report.negative, "exit": code, "checks": checks,
+        })  # fmt: skip
+    else:
+        print(_verdict(report))
+    return code
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -233,6 +408,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     files = api.write_report(args.folder, args.problem)
+    if args.json:
+        _print_json({
+            "html": str(files.html), "markdown": str(files.markdown),
+            "figures": [str(f) for f in files.figures],
+            "missing": [{"figure": n, "reason": r} for n, r in files.missing],
+            "warnings": list(files.warnings),
+        })  # fmt: skip
+        return EXIT_OK
     for name, reason in files.missing:
         print(f"figure {name} not drawn: {reason}")
     for warning in files.warnings:
@@ -253,57 +436,87 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- the parser
+def _command(sub, name: str, help: str) -> argparse.ArgumentParser:  # noqa: A002
+    """A sub-command whose --help shows the defaults, an example and the exit codes."""
+    return sub.add_parser(
+        name, help=help, description=help[0].upper() + help[1:] + ".",
+        epilog=_epilog(name), formatter_class=_Formatter,
+    )  # fmt: skip
+
+
+def _add_json(command: argparse.ArgumentParser, what: str) -> None:
+    command.add_argument(
+        "--json",
+        action="store_true",
+        help=f"{what}; an error is one JSON object {{error, exit, file, line, field}} on stdout",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    codes = "\n".join(f"  {c}" for c in ("0  success", "1  ran to the end, negative answer",
+                      "2  bad input", "3  solver or internal failure, or a limit"))  # fmt: skip
+    parser = _Parser(
         prog="romsynth",
         description="Safety-critical controller synthesis with reduced-order models.",
+        epilog=f"Example:\n  {_EXAMPLES['certify']}\n\nExit codes (per command: romsynth "
+        f"COMMAND --help):\n{codes}",
+        formatter_class=_Formatter,
     )
     parser.add_argument("--version", action="version", version=f"romsynth {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    inspect = sub.add_parser("inspect", help="print what romsynth derives from a problem file")
+    inspect = _command(sub, "inspect", "print what romsynth derives from a problem file")
     inspect.add_argument("problem", help="the problem file (YAML)")
     inspect.add_argument("--latex", action="store_true", help="print LaTeX instead of text")
+    _add_json(inspect, "print one JSON object {problem, text, refusal}")
     _add_limits(inspect)
     inspect.set_defaults(run=_cmd_inspect)
 
     _add_certify(sub)
     _add_simulate(sub)
 
-    emi = sub.add_parser("emit", help="emit and check C99 / Python code for the filter")
+    emi = _command(sub, "emit", "emit and check C99 / Python code for the filter")
     emi.add_argument("problem", help="the problem file (YAML)")
     emi.add_argument("--out", help="folder (default reports/<name>/); writes code/")
+    _add_json(emi, "print the code check as one JSON object")
     _add_limits(emi)
     emi.set_defaults(run=_cmd_emit)
 
-    rep = sub.add_parser("report", help="(re)write DIR/report.html and report.md from DIR")
+    rep = _command(sub, "report", "(re)write DIR/report.html and report.md from DIR")
     rep.add_argument("folder", help="the certificate folder (DIR/certificate.json)")
     rep.add_argument("--problem", help="the problem file (default: the certificate's)")
+    _add_json(rep, "print the files written as one JSON object")
     _add_limits(rep)
     rep.set_defaults(run=_cmd_report)
 
-    ver = sub.add_parser("verify", help="re-check a certificate independently (no solver)")
-    ver.add_argument("certificate", help="DIR/certificate.json")
-    ver.add_argument("problem", help="the problem file it claims to certify")
-    _add_limits(ver)
-    ver.set_defaults(run=_cmd_verify)
-
-    schema = sub.add_parser("schema", help="print the problem file's JSON Schema")
+    _add_verify(sub)
+    schema = _command(sub, "schema", "print the problem file's JSON Schema")
     schema.add_argument(
         "--certificate",
         action="store_true",
         help="print certificate.json's JSON Schema instead (advisory fields are marked)",
     )
+    _add_json(schema, "the schema is JSON in any case")
     schema.set_defaults(run=_cmd_schema)
     return parser
 
 
+def _add_verify(sub) -> None:
+    ver = _command(sub, "verify", "re-check a certificate independently (no solver)")
+    ver.add_argument("certificate", help="DIR/certificate.json")
+    ver.add_argument("problem", help="the problem file it claims to certify")
+    _add_json(ver, "print the verdict and every check as one JSON object")
+    _add_limits(ver)
+    ver.set_defaults(run=_cmd_verify)
+
+
 def _add_certify(sub) -> None:
     """``romsynth certify``: its defaults are api.certify's and CertifyOptions'."""
-    cert = sub.add_parser("certify", help="certify a problem: simulation function and Theorem 2")
+    cert = _command(sub, "certify", "certify a problem: simulation function and Theorem 2")
     cert.add_argument("problem", help="the problem file (YAML)")
     cert.add_argument("--out", help="output folder (default reports/<name>/)")
-    cert.add_argument("--json", action="store_true", help="print the summary as one JSON line")
+    _add_json(cert, "print the summary as one JSON line (with the report.html path)")
     cert.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     cert.add_argument(
         "--interface",
@@ -322,31 +535,30 @@ def _add_certify(sub) -> None:
         "--starts",
         type=int,
         default=defaults.validation_starts,
-        help=f"validation starts sampled in W (default {defaults.validation_starts})",
+        help="validation starts sampled in W",
     )
     cert.add_argument(
         "--horizon",
         type=float,
         default=defaults.validation_horizon,
-        help=f"validation horizon (s, default {defaults.validation_horizon:g})",
+        help="validation horizon (s)",
     )
     cert.set_defaults(run=_cmd_certify)
 
 
 def _add_simulate(sub) -> None:
     """``romsynth simulate``: its defaults are api.simulate's."""
-    sim = sub.add_parser("simulate", help="simulate the closed loop for one or more alphas")
+    sim = _command(sub, "simulate", "simulate the closed loop for one or more alphas")
     sim.add_argument("problem", help="the problem file (YAML)")
-    sim.add_argument("--alpha", help="comma-separated alphas, e.g. 2,1,0.5")
+    sim.add_argument("--alpha", help="comma-separated alphas, e.g. 2,1,0.5 (default: the "
+                     "problem's safety.alpha)")  # fmt: skip
     sim.add_argument("--mu", type=float, help="override mu")
     sim.add_argument("--epsilon", type=float, help="override epsilon")
     sim.add_argument("--start", help="comma-separated FOM start state")
     horizon = _default(api.simulate, "horizon")
-    sim.add_argument(
-        "--horizon", type=float, default=horizon, help=f"seconds (default {horizon:g})"
-    )
+    sim.add_argument("--horizon", type=float, default=horizon, help="seconds")
     sim.add_argument("--out", help="output folder (default reports/<name>/); writes data/")
-    sim.add_argument("--json", action="store_true", help="one JSON line per run")
+    _add_json(sim, "one JSON line per run")
     sim.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     _add_limits(sim)
     sim.set_defaults(run=_cmd_simulate)
@@ -388,14 +600,13 @@ def _add_limits(command: argparse.ArgumentParser) -> None:
         "--timeout",
         type=_timeout_seconds,
         default=3600.0,
-        help="time limit in seconds for the whole command, loading included (0: none; "
-        "default 3600)",
+        help="time limit in seconds for the whole command, loading included (0: none)",
     )
     command.add_argument(
         "--memory",
         type=_memory_mb,
         default=8192,
-        help="memory limit in MB for the whole command (0: none; default 8192)",
+        help="memory limit in MB for the whole command (0: none)",
     )
 
 
@@ -407,57 +618,56 @@ def _run_bounded(args: argparse.Namespace) -> int:
         return _guarded(args)
     from romsynth.core.limits import run_limited
 
-    return run_limited(lambda _report: _guarded(args), timeout=timeout, memory_mb=memory)
+    return run_limited(
+        lambda _report: _guarded(args), timeout=timeout, memory_mb=memory, say=_say_error
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code."""
-    parser = _parser()
+    """Run the command line; returns the exit code.
+
+    A reader that closed our output ("| head -1") ends the command quietly with exit 0:
+    BrokenPipeError is caught here (and in the worker), and stdout is pointed at /dev/null
+    so that the interpreter's final flush does not raise again."""
+    global _json_errors
+    argv = sys.argv[1:] if argv is None else list(argv)
+    _json_errors = "--json" in argv  # for argparse's own errors; the parsed flag below
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: 2 for usage errors, 0 for --help
-        return int(exc.code or 0)
-    return _run_bounded(args)
+        try:
+            args = _parser().parse_args(argv)
+        except SystemExit as exc:  # argparse: 2 for usage errors, 0 for --help
+            return int(exc.code or 0)
+        _json_errors = bool(getattr(args, "json", False))
+        code = _run_bounded(args)
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        _silence_output()
+        return EXIT_OK
 
 
 def _guarded(args: argparse.Namespace) -> int:
     """Run the command; every failure becomes its exit code and a message (in the worker)."""
-    from romsynth.core.limits import failure_sentence, report_stage
+    from romsynth.core.limits import report_stage
 
     report_stage(f"starting {args.command} (importing the libraries)")
     try:
-        return args.run(args)
+        code = args.run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        return code
     except BrokenPipeError:  # the reader of our output went away ("| head"): stop quietly
-        import contextlib
-        import os
-
-        with contextlib.suppress(OSError, ValueError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _silence_output()
         return EXIT_OK
     except SystemExit as exc:  # a usage error found while running (--interface, --alpha)
         if isinstance(exc.code, str):
-            print(exc.code, file=sys.stderr)
+            _say_error(exc.code, EXIT_BAD_INPUT)
             return EXIT_BAD_INPUT
         return int(exc.code or 0)
-    except RomsynthError as exc:
-        print(f"romsynth: error: {_located(exc, getattr(args, 'problem', None))}", file=sys.stderr)
-        return exc.exit_code
     except KeyboardInterrupt:
-        print("romsynth: interrupted", file=sys.stderr)
+        _say_error("romsynth: interrupted", EXIT_INTERNAL)
         return EXIT_INTERNAL
-    except RecursionError:
-        print("romsynth: error: input too deeply nested", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as exc:  # an internal failure: exit 3, with the traceback for a bug report
-        sentence = failure_sentence(exc)  # out of memory, disk full, overflow: no traceback
-        if sentence is not None:
-            print(f"{sentence}; nothing was written", file=sys.stderr)
-            return EXIT_INTERNAL
-        import traceback
-
-        traceback.print_exc()
-        print("romsynth: internal error (exit 3); nothing was written", file=sys.stderr)
-        return EXIT_INTERNAL
+    except Exception as exc:
+        return _failed(exc, args, "nothing was written", nested_input=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,7 +15,9 @@ import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
+import flint
 import numpy as np
 import sympy
 from flint import arb
@@ -30,6 +32,7 @@ __all__ = [
     "UnsupportedExpressionError",
     "compile_interval",
     "constant_ball",
+    "constant_interval",
     "float_function",
     "number_ball",
 ]
@@ -445,6 +448,33 @@ def constant_ball(expr: sympy.Basic) -> arb:
     if expr.free_symbols:
         raise UnsupportedExpressionError(f"{expr} is not a constant")
     return compile_interval([expr], ())([])[0]
+
+
+def constant_interval(expr: sympy.Basic, bits: int = 256) -> tuple[Fraction, Fraction]:
+    """Rationals ``lo <= expr <= hi`` for a real constant (``sqrt(10)``, ``pi/4``).
+
+    The ball of :func:`constant_ball` at ``bits`` of precision, its endpoints read exactly
+    (an arb endpoint is a dyadic rational), so the enclosure is rigorous and about
+    ``2^-bits`` wide relative to the value. A rational gives ``lo == hi``.
+    """
+    if isinstance(expr, sympy.Rational):
+        value = Fraction(int(expr.p), int(expr.q))
+        return value, value
+    old = flint.ctx.prec
+    flint.ctx.prec = bits
+    try:  # the endpoints are read at the same precision (outward rounded, exact dyadics)
+        ball = constant_ball(expr)
+        if not ball.is_finite():
+            raise UnsupportedExpressionError(f"{expr} has no finite enclosure")
+        return _dyadic(ball.lower()), _dyadic(ball.upper())
+    finally:
+        flint.ctx.prec = old
+
+
+def _dyadic(point: arb) -> Fraction:
+    man, exp = point.man_exp()
+    man, exp = int(man), int(exp)
+    return Fraction(man * 2**exp) if exp >= 0 else Fraction(man, 2**-exp)
 
 
 class FloatFunction:

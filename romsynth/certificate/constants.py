@@ -45,6 +45,9 @@ class Constant:
 
 #: Every constant, in the order certify records them on the LMI route.
 CONSTANTS: tuple[Constant, ...] = (
+    Constant("lambda_sup", "-2 max Re eig A", r"\bar\lambda",
+             "supremum of the decay rates of V = z'Pz: the lambda sweep's upper end", "any",
+             "lyap2"),
     Constant("L", "L", "L", "sector bound ||phi|| <= L ||z||", "non-negative", "sector_bound"),
     Constant("L_w", "L_w", "L_w", "sector bound of phi in w", "non-negative", "sector_bound"),
     Constant(

@@ -245,9 +245,89 @@ def beta_rule(beta_cap, cap_factor: int, iota_zero: bool) -> str:
 _START = "the start x0 lies in W = {B + c >= 0} and Omega_beta"
 
 
-def start_box() -> Words:
+START_BOX = "the start box X0 lies in W = {B + c >= 0} and Omega_beta"
+_SMALLER = "a smaller start box"
+
+
+def start_box_in_w(ok: bool, beyond, h_low, v_up, beta, mu, c, b_plus_c) -> Words:
+    """B + c >= inf h(pi(X0)) - sup V(X0) / mu + c on the whole box, sup V <= beta and
+    pi(X0) in Y; when not proved, which bound failed and by how much."""
+    numbers = (
+        f"over the whole box h(pi(x)) >= {_g(h_low)} and V(x) <= {_g(v_up)} (beta = "
+        f"{_g(beta)}), so B(x) + c >= {_g(b_plus_c)}"
+    )
+    if ok:
+        return Words(START_BOX, "Theorem 2", numbers)
+    failed = []
+    for name, lo, hi, ylo, yhi in beyond:
+        failed.append(
+            f"pi(X0) is enclosed in {name} in [{_g(lo)}, {_g(hi)}], which is not proved inside "
+            f"the workspace's [{_g(ylo)}, {_g(yhi)}]"
+        )
+    if v_up > beta:
+        failed.append(
+            f"sup V over X0 is bounded by {_g(v_up)}, above beta = {_g(beta)} by "
+            f"{_g(v_up - beta)} (Omega_beta is not proved to hold the box)"
+        )
+    if b_plus_c < 0:
+        failed.append(
+            f"inf h(pi(x)) - sup V(x) / mu + c = {_g(h_low)} - {_g(v_up)} / {_g(mu)} + "
+            f"{_g(c)} = {_g(b_plus_c)} < 0, short of B + c >= 0 by {_g(-b_plus_c)}"
+        )
     return Words(
-        "the start box lies in W", "Theorem 2", "start boxes are not supported by this version"
+        START_BOX,
+        "Theorem 2",
+        "not proved for the whole box: "
+        + "; ".join(failed)
+        + f" ({numbers}); {_SMALLER}, or one whose velocities lie closer to the reduced-order "
+        "surface psi(x) = kappa(pi(x)), tightens these bounds",
+    )
+
+
+def start_box_not_enclosed(what: str, reason: str) -> Words:
+    return Words(
+        START_BOX,
+        "Theorem 2",
+        f"{what} could not be enclosed over the start box X0 ({reason}); nothing is proved "
+        f"about the box: {_SMALLER}, away from where the filter kappa is undefined, may be "
+        "enclosed",
+    )
+
+
+def start_box_leaves_y(name: str, point: str, value, ylo, yhi, lo, hi) -> Words:
+    """A point of X0 whose pi(x) lies outside Y."""
+    return Words(
+        START_BOX,
+        "Theorem 2",
+        f"the start box leaves the workspace Y: at x = {point} in X0, {name} = pi(x) is "
+        f"{_g(value)}, outside Y's [{_g(ylo)}, {_g(yhi)}] (over X0, {name} ranges over "
+        f"[{_g(lo)}, {_g(hi)}]); every bound of the proof holds over Y only: shrink or move "
+        "the box inside Y, or enlarge the workspace",
+    )
+
+
+def start_box_leaves_omega(point: str, v_low, beta) -> Words:
+    """A point of X0 where V > beta: the box leaves Omega_beta."""
+    return Words(
+        START_BOX,
+        "Theorem 2",
+        f"the start box leaves Omega_beta: at x = {point} in X0, V(x) >= {_g(v_low)} > beta = "
+        f"{_g(beta)}, by {_g(v_low - beta)}; a smaller box, or velocities closer to the "
+        "reduced-order surface psi(x) = kappa(pi(x)) (smaller tracking errors), lowers V; "
+        "a larger beta needs wider declared coordinate bounds",
+    )
+
+
+def start_box_leaves_w(point: str, h_up, v_low, mu, c, b_up) -> Words:
+    """A point of X0 where B + c < 0: the box leaves W."""
+    v_text = "V(x) >= 0" if v_low is None or v_low <= 0 else f"V(x) >= {_g(v_low)}"
+    return Words(
+        START_BOX,
+        "Theorem 2",
+        f"the start box leaves W: at x = {point} in X0, h(pi(x)) <= {_g(h_up)} and {v_text}, "
+        f"so B(x) + c <= {_g(h_up)} - V(x) / {_g(mu)} + {_g(c)} <= {_g(b_up)} < 0; shrink the "
+        "box, or move it away from the unsafe set {h < 0} and towards the reduced-order "
+        "surface psi(x) = kappa(pi(x))",
     )
 
 
@@ -427,20 +507,30 @@ def sector_too_large(lam: float, scale: float | None, L: float, L_w, rows: bool)
 
 
 # eqs. (lyap1)-(lyap2) of a simulation function
-def decay_lmi(form: str, solver: str, margin) -> Words:
+def decay_lmi(form: str, solver: str, margin, spread=0) -> Words:
     """The decay LMI that was checked exactly (``form``: plain, sector, row-wise, joint)."""
     return Words(
         form,
         "eq. (lyap2): Vdot <= -lambda V + gamma ||w||^2",
-        f"answered by {solver}; exact check: <= -{float(margin):.3g} I",
+        f"answered by {solver}; exact check: <= -{float(margin):.3g} I" + enclosure(spread),
     )
 
 
-def lmi_lyap1(margin) -> Words:
+def lmi_lyap1(margin, spread=0) -> Words:
     return Words(
         "P - rho C'C >= 0 (V >= rho ||psi - kappa||^2)",
         "eq. (lyap1)",
-        f"exact check: >= {float(margin):.3g} I",
+        f"exact check: >= {float(margin):.3g} I" + enclosure(spread),
+    )
+
+
+def enclosure(spread) -> str:
+    """How an exact check covered irrational matrix entries (nothing when there were none)."""
+    if not spread:
+        return ""
+    return (
+        f", for every matrix within {float(spread):.1e} (spectral norm) of the rational "
+        "enclosure of the irrational entries (interval evaluation, rounded outward)"
     )
 
 

@@ -51,6 +51,7 @@ from romsynth.certificate.subrecords import (
     CodeRecord,
     DisturbanceRecord,
     ErrorCoordinate,
+    ExactNumber,
     InterfaceRecord,
     Matrices,
     NotProduced,
@@ -96,6 +97,10 @@ class ConditionExact(StrictModel):
 
     value: Rational = optional_field(description="the exact twin of the condition's value")
     margin: Rational = optional_field(description="the exact margin (or twin of the margin)")
+    enclosure_spread: Rational = optional_field(
+        description="an exact matrix check with irrational entries (a gain sqrt(10)): the "
+        "spectral radius of their rational enclosure, accounted for in the margin"
+    )
     lambda_: Rational = optional_field(alias="lambda")
     gamma: Rational = optional_field()
     rho: Rational = optional_field()
@@ -138,7 +143,7 @@ class QuantityModel(StrictModel):
     value: float | None
     label: LABEL
     how: str
-    exact: Rational | None
+    exact: ExactNumber | None
     lower: float | None = advisory_field(
         "a sampled value of the bound (actually attained): evidence of tightness",
         default=...,

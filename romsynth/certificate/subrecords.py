@@ -30,6 +30,8 @@ __all__ = [
     "OR_EMPTY_TAGS",
     "NotProduced",
     "Rational",
+    "ExactNumber",
+    "ConstantMatrixRecord",
     "RationalList",
     "Sha256",
     "StrictModel",
@@ -118,6 +120,52 @@ RationalList = Annotated[
     ),
 ]
 Sha256 = Annotated[str, Field(pattern=_SHA256)]
+# an irrational constant of the problem (a gain sqrt(10), an angle pi/4) as sympy writes it;
+# readers parse it with romsynth's safe expression parser (names: these functions, pi, E)
+CONSTANT_FUNCTIONS = frozenset(
+    {"sqrt", "exp", "log", "sin", "cos", "tan", "asin", "acos", "atan", "atan2"}
+    | {"sinh", "cosh", "tanh", "pi", "E"}
+)
+_CONSTANT_TEXT = re.compile(r"[0-9A-Za-z_+\-*/(). ]+")
+_CONSTANT_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _exact_number(text: str) -> str:
+    """A rational ``p/q``, or the text of a constant expression (``-sqrt(10)``, ``pi/4``)."""
+    if _RATIONAL.fullmatch(text):
+        return _rational(text)
+    if len(text) > 2 * MAX_DIGITS + 2 or not _CONSTANT_TEXT.fullmatch(text):
+        raise ValueError(
+            "expected an exact number: a rational 'p' or 'p/q', or a constant expression "
+            f"of numbers, + - * / ** ( ) and {', '.join(sorted(CONSTANT_FUNCTIONS))}; "
+            f"got {shown(text)}"
+        )
+    names = set(_CONSTANT_NAME.findall(text))
+    if not names:  # plain arithmetic is not an exact number: a rational is written p/q
+        return _rational(text)
+    unknown = names - CONSTANT_FUNCTIONS
+    if unknown:
+        raise ValueError(
+            f"an exact constant may name only {', '.join(sorted(CONSTANT_FUNCTIONS))}; "
+            f"got {', '.join(sorted(unknown))} in {shown(text)}"
+        )
+    return text
+
+
+ExactNumber = Annotated[
+    str,
+    AfterValidator(_exact_number),
+    WithJsonSchema(
+        {
+            "type": "string",
+            "maxLength": 2 * MAX_DIGITS + 2,
+            "description": "an exact rational p or p/q, or an exact constant expression "
+            "such as -sqrt(10) or pi/4 (numbers, + - * / ** ( ), "
+            + ", ".join(sorted(CONSTANT_FUNCTIONS))
+            + ")",
+        }
+    ),
+]
 Matrix = list[list[float]]
 ExactMatrix = list[list[Rational]]
 Exponents = list[list[Annotated[int, Field(ge=0)]]]
@@ -168,6 +216,12 @@ class MatrixRecord(StrictModel):
         return self
 
 
+class ConstantMatrixRecord(MatrixRecord):
+    """A, E, C: ``exact`` entries are rationals or exact constants (a gain ``sqrt(10)``)."""
+
+    exact: list[list[ExactNumber]]
+
+
 class PolynomialRecord(StrictModel):
     """SOS route: V(z) as exponent lists over z and exact (and double) coefficients."""
 
@@ -200,9 +254,9 @@ class SosRecord(StrictModel):
 class Matrices(StrictModel):
     """The matrices: A, E, C (error dynamics), P; L_rows (local, sector: rows); V, sos."""
 
-    A: MatrixRecord = optional_field()
-    E: MatrixRecord = optional_field()
-    C: MatrixRecord = optional_field()
+    A: ConstantMatrixRecord = optional_field()
+    E: ConstantMatrixRecord = optional_field()
+    C: ConstantMatrixRecord = optional_field()
     P: MatrixRecord = optional_field()
     L_rows: MatrixRecord = optional_field(
         description="local route, sector: rows: one row per phi_i (z columns, then w columns)"

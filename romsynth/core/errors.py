@@ -1,11 +1,20 @@
 """Errors and exit codes shared by every stage.
 
-Exit codes of the command line (documented in README.md):
+Exit codes of the command line (documented in README.md and in each command's
+``--help``, :data:`romsynth.cli.EXIT_CODES`):
 
-- ``0`` success (``certify``: certified),
-- ``1`` ran to the end but the answer is negative (not certified, a check failed),
-- ``2`` bad input (a problem file that cannot be read, parsed or validated),
-- ``3`` solver or internal failure.
+- ``0`` success (``certify``: certified; ``verify``: verified); also a reader that closed
+  the pipe (``| head -1``): the command stops quietly;
+- ``1`` ran to the end but the answer is negative (not certified, refuted or empirical;
+  a check failed; a certificate that claims no guarantee; an interface synthesis that
+  does not apply);
+- ``2`` bad input (a problem or certificate file that cannot be read, parsed or
+  validated, a usage error, an output folder romsynth may not write);
+- ``3`` solver or internal failure, emitted code that does not compute what was
+  certified, or a limit (time, memory, disk, a killed worker, an interrupt).
+
+With ``--json`` an error is one JSON object on stdout whose ``file``, ``line`` and
+``field`` are a :class:`ProblemError`'s ``file``, ``line`` and ``path``.
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ __all__ = [
     "prove_negative_semidefinite_with_margin",
     "prove_positive_semidefinite_with_margin",
     "fraction_text",
+    "number_text",
 ]
 
 RationalMatrix = list[list[Fraction]]
@@ -131,6 +132,7 @@ class DefinitenessProof:
     margin: Fraction
     estimate: float
     detail: str
+    spread: Fraction = Fraction(0)  # the enclosure of irrational entries accounted for
 
 
 def _prove_pd_shift(m: RationalMatrix, estimate: float, sign: int) -> DefinitenessProof:
@@ -160,16 +162,51 @@ def _prove_pd_shift(m: RationalMatrix, estimate: float, sign: int) -> Definitene
     )
 
 
-def prove_negative_semidefinite_with_margin(m: RationalMatrix) -> DefinitenessProof:
-    """Prove ``M <= -margin I`` exactly for the best margin found (symmetric M)."""
-    values = np.linalg.eigvalsh(np.array([[float(v) for v in row] for row in m]))
-    return _prove_pd_shift(m, float(-values.max()), -1)
+def prove_negative_semidefinite_with_margin(
+    m: RationalMatrix, spread: Fraction = Fraction(0)
+) -> DefinitenessProof:
+    """Prove ``M <= -margin I`` exactly for the best margin found (symmetric M).
+
+    ``spread`` > 0 proves it for every symmetric matrix within spectral distance
+    ``spread`` of ``m`` (the rational enclosure of irrational entries,
+    :class:`romsynth.core.enclosed.EnclosedMatrix`): ``m + spread I <= -margin I`` is checked.
+    """
+    shifted = add(m, scale(spread, identity(len(m)))) if spread else m
+    values = np.linalg.eigvalsh(np.array([[float(v) for v in row] for row in shifted]))
+    return _accounted(_prove_pd_shift(shifted, float(-values.max()), -1), spread)
 
 
-def prove_positive_semidefinite_with_margin(m: RationalMatrix) -> DefinitenessProof:
-    """Prove ``M >= margin I`` exactly for the best margin found (symmetric M)."""
-    values = np.linalg.eigvalsh(np.array([[float(v) for v in row] for row in m]))
-    return _prove_pd_shift(m, float(values.min()), 1)
+def prove_positive_semidefinite_with_margin(
+    m: RationalMatrix, spread: Fraction = Fraction(0)
+) -> DefinitenessProof:
+    """Prove ``M >= margin I`` exactly for the best margin found (symmetric M).
+
+    ``spread`` as in :func:`prove_negative_semidefinite_with_margin`: ``m - spread I`` is
+    checked.
+    """
+    shifted = add(m, scale(-spread, identity(len(m)))) if spread else m
+    values = np.linalg.eigvalsh(np.array([[float(v) for v in row] for row in shifted]))
+    return _accounted(_prove_pd_shift(shifted, float(values.min()), 1), spread)
+
+
+def _accounted(proof: DefinitenessProof, spread: Fraction) -> DefinitenessProof:
+    if not spread:
+        return proof
+    detail = (
+        f"{proof.detail}, with the rational enclosure of the irrational entries accounted "
+        f"for (every matrix within {float(spread):.1e} of the checked one)"
+    )
+    return DefinitenessProof(proof.holds, proof.margin, proof.estimate, detail, spread)
+
+
+def number_text(value: object) -> str:
+    """An exact number as text: ``p/q`` for a rational, sympy's own text for an irrational
+    constant (``-sqrt(10)``, ``pi/4``), which the safe expression parser reads back."""
+    if isinstance(value, sp.Basic) and not value.is_Rational:
+        if value.free_symbols or not value.is_number:
+            raise ValueError(f"{value} is not a constant")
+        return sp.sstr(value)
+    return fraction_text(to_fraction(value))
 
 
 def fraction_text(value: Fraction) -> str:

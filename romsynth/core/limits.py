@@ -24,6 +24,10 @@ signal (a C library that aborts when it cannot allocate), a full disk (``ENOSPC`
 size limit (``SIGXFSZ`` is ignored in the worker, so ``RLIMIT_FSIZE`` gives ``EFBIG``), an
 ``OverflowError`` or a ``FloatingPointError``.
 
+Every error line the parent says (a limit, a killed worker, an interrupt) goes through
+``run_limited``'s ``say`` (default: stderr), so that a caller can say it otherwise (the
+CLI's ``--json``: one JSON object on stdout).
+
 A killed worker's staging folder is removed at once (and would otherwise be removed by the
 next run, see :mod:`romsynth.core.output`). SIGINT and SIGTERM in the parent stop the worker
 the same way: the previous output folder stays as it was.
@@ -260,8 +264,10 @@ def _child(
     parent_pid: int,
     alive_r: int,
     alive_w: int,
+    say: Say | None = None,
 ) -> None:
     global _worker
+    say = say or _say
     _die_with_parent(parent_pid)
     os.close(alive_w)
     os.register_at_fork(before=_before_fork, after_in_child=_forked_by_worker)
@@ -290,15 +296,16 @@ def _child(
         os._exit(0)
     except SystemExit as exc:
         if isinstance(exc.code, str):
-            _say(exc.code)
+            say(exc.code, EXIT_BAD_INPUT)
             code = EXIT_BAD_INPUT
         else:
             code = int(exc.code or 0)
     except BaseException as exc:  # noqa: BLE001  (a worker ends with an exit code)
-        _say(
+        say(
             failure_sentence(exc, memory_mb)
             or f"romsynth: internal error in stage: {_stage} ({type(exc).__name__}: "
-            f"{_one_line(exc)})"
+            f"{_one_line(exc)})",
+            EXIT_INTERNAL,
         )
         code = EXIT_INTERNAL
     for stream in (sys.stdout, sys.stderr):
@@ -311,9 +318,15 @@ def _child(
     os._exit(int(code))
 
 
-def _say(line: str) -> None:
+def _say(line: str, code: int = EXIT_INTERNAL) -> None:  # noqa: ARG001 - the Say signature
+    """The default way an error line is said: on stderr (``run_limited``'s ``say``)."""
     with contextlib.suppress(OSError, ValueError):
         print(line, file=sys.stderr)
+
+
+#: how run_limited says an error: (the line, the exit code it ends with); the CLI's --json
+#: turns it into one JSON object on stdout
+Say = Callable[[str, int], None]
 
 
 # ---------------------------------------------------------------------------- parent
@@ -323,11 +336,15 @@ def run_limited(
     timeout: float | None,
     memory_mb: int | None,
     staging_parent: Path | None = None,
+    say: Say | None = None,
 ) -> int:
     """Run ``body(report_stage)`` in a forked worker; return its exit code (3 on a limit).
 
-    ``timeout`` in seconds and ``memory_mb`` in MB; 0 or None: no such limit."""
+    ``timeout`` in seconds and ``memory_mb`` in MB; 0 or None: no such limit. ``say``
+    reports an error line (a limit, a killed worker, an interrupt) with its exit code;
+    default: the line on stderr."""
     global _stage
+    say = say or _say
     if memory_mb:
         _preload()
     ctx = multiprocessing.get_context("fork")
@@ -335,7 +352,7 @@ def run_limited(
     alive_r, alive_w = os.pipe()
     child = ctx.Process(
         target=_child,
-        args=(body, child_conn, memory_mb, os.getpid(), alive_r, alive_w),
+        args=(body, child_conn, memory_mb, os.getpid(), alive_r, alive_w, say),
         daemon=False,
     )
     _stage = "start"
@@ -354,10 +371,10 @@ def run_limited(
         finally:
             child_conn.close()
             os.close(alive_r)
-        return _wait(child, parent_conn, timeout, memory_mb, staging)
+        return _wait(child, parent_conn, (timeout, memory_mb), staging, say)
     except KeyboardInterrupt:
         _kill(child, staging)
-        print(f"romsynth: interrupted in stage: {_stage}; nothing was written", file=sys.stderr)
+        say(f"romsynth: interrupted in stage: {_stage}; nothing was written", EXIT_INTERNAL)
         return EXIT_INTERNAL
     except BaseException:  # e.g. the caller's own alarm: never leave the worker behind
         _kill(child, staging)
@@ -377,7 +394,8 @@ def _preload() -> None:
             importlib.import_module(name)
 
 
-def _wait(child, conn, timeout, memory_mb, staging: set[Path]) -> int:  # noqa: ANN001
+def _wait(child, conn, limits, staging: set[Path], say: Say) -> int:  # noqa: ANN001
+    timeout, memory_mb = limits
     deadline = time.monotonic() + timeout if timeout else None
     open_conn = True
     while True:
@@ -394,16 +412,16 @@ def _wait(child, conn, timeout, memory_mb, staging: set[Path]) -> int:  # noqa: 
             _kill(child, staging)
             while open_conn and conn.poll(0):  # what the worker wrote before it was stopped
                 open_conn = _receive(conn, staging)
-            print(
+            say(
                 f"romsynth: error: time limit of {timeout:g} s exceeded in stage: {_stage}",
-                file=sys.stderr,
+                EXIT_INTERNAL,
             )
             return EXIT_INTERNAL
     child.join()
     code = child.exitcode
     if code is not None and code < 0:
         _clean(child.pid, staging)
-        print(_signal_sentence(-code, memory_mb), file=sys.stderr)
+        say(_signal_sentence(-code, memory_mb), EXIT_INTERNAL)
         return EXIT_INTERNAL
     return int(code or 0)
 

@@ -14,6 +14,7 @@ import dataclasses
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -78,12 +79,35 @@ def certify_run(
         black_box=black_box,
         declared=problem,
     )
-    ctx = run_chain(SHARED_STAGES, ctx)
+    ctx = run_chain(_announced(SHARED_STAGES), ctx)
     if ctx.route is not None and not ctx.failed:
-        ctx = run_chain(ctx.route.stages(), ctx)
+        ctx = run_chain(_announced(ctx.route.stages()), ctx)
     if not ctx.failed and ctx.constant("c") is not None and ctx.constant("c").exact:
-        ctx = run_chain((ScopeStage(),), ctx)
+        ctx = run_chain(_announced((ScopeStage(),)), ctx)
     return CertifyRun(_certificate(ctx), ctx)
+
+
+@dataclass(frozen=True)
+class _Announced:
+    """A stage that prints its start line (``[  1.23 s] stage: <name>``) before it runs, so
+    that no stage of certify is silent (the line also names the stage to a bounded run)."""
+
+    inner: Any
+
+    @property
+    def name(self) -> str:
+        return self.inner.name
+
+    def accepts(self, ctx: Context):
+        ctx.stage(f"stage: {self.inner.name}")
+        return self.inner.accepts(ctx)
+
+    def apply(self, ctx: Context):
+        return self.inner.apply(ctx)
+
+
+def _announced(stages) -> tuple[_Announced, ...]:
+    return tuple(_Announced(stage) for stage in stages)
 
 
 def _quiet(_: str) -> None:
@@ -98,6 +122,7 @@ def validate_run(run: CertifyRun) -> CertifyRun:
     """
     if run.certificate.status != "certified":
         return run
+    run.context.stage("stage: validation")
     certificate, result = _validated(run.context, run.certificate)
     context = run.context.with_products(validation=result)
     return dataclasses.replace(run, certificate=certificate, context=context)
@@ -105,6 +130,7 @@ def validate_run(run: CertifyRun) -> CertifyRun:
 
 def _validated(ctx: Context, certificate: Certificate):
     """Simulate from starts in W; a violation turns the status into ``refuted``."""
+    from romsynth.simulation.starts import declared_starts
     from romsynth.validation.runs import Claim, validate
 
     p = ctx.problem
@@ -117,7 +143,7 @@ def _validated(ctx: Context, certificate: Certificate):
         certificate.constant("c").value,
         certificate.V_polynomial(),
     )
-    extra = (np.array([float(v) for v in p.start.point]),) if p.start.point else ()
+    extra = declared_starts(p)  # the point, or a start box's centre and corners
     ctx.stage(
         f"validation: {ctx.options.validation_starts} starts in W, "
         f"horizon {ctx.options.validation_horizon} s, then the falsifier"
@@ -176,9 +202,8 @@ def _nominal(ctx: Context) -> dict | None:
     from romsynth.simulation.closed_loop import build_closed_loop
     from romsynth.validation.goal import nominal_record
 
-    if ctx.problem.start.point is None:
-        return None
-    ctx.stage("validation: the nominal run from the start point")
+    where = "start point" if ctx.problem.start.point is not None else "centre of the start box"
+    ctx.stage(f"validation: the nominal run from the {where}")
     loop = build_closed_loop(ctx.problem, ctx.rom_filter, ctx.black_box)
     return nominal_record(ctx.problem, loop, ctx.options.validation_horizon)
 

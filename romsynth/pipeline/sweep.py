@@ -23,6 +23,7 @@ from romsynth.filters.rom import RomFilter
 from romsynth.interface.synthesis import with_interface
 from romsynth.pipeline.certify import CertifyOptions, CertifyRun, Progress, certify_run
 from romsynth.simulation.closed_loop import Trajectory, build_closed_loop, simulate
+from romsynth.simulation.starts import declared_starts, nominal_start
 from romsynth.spec.problem import Problem
 
 __all__ = [
@@ -119,14 +120,12 @@ def run_sweep(
     runs = []
     for alpha in alphas:
         variant = with_overrides(problem, dataclasses.replace(overrides, alpha=alpha))
-        if variant.start.point is None:
-            raise ValueError("simulate needs a start point (declare start.point or pass --start)")
         progress(f"alpha = {alpha:g}: certify")
         run = certify_run(variant, certify_options or CertifyOptions())
         cert = run.certificate
         progress(f"alpha = {alpha:g}: simulate {overrides.horizon:g} s ({cert.status})")
         loop = build_closed_loop(*_products(run))
-        x0 = np.array([float(v) for v in variant.start.point])
+        x0 = nominal_start(variant)  # the start point, or the centre of the start box
         runs.append(SweepRun(alpha, cert, simulate(loop, x0, overrides.horizon)))
     return runs
 
@@ -163,7 +162,7 @@ def remark_procedure(
     """The paper's Remark for black-box interfaces: start alpha and epsilon small and raise
     them while the simulations stay safe (min h >= 0 from every start). Evidence only: the
     result is labelled empirical, never certified."""
-    points = [np.array([float(v) for v in problem.start.point])] if problem.start.point else []
+    points = list(declared_starts(problem))  # the point, or a box's centre and corners
     points += [np.array(s, float) for s in starts]
     if not points:
         raise ValueError("the Remark procedure needs a start point")

@@ -6,7 +6,6 @@ Nothing here simplifies or evaluates: the expressions are printed as the model h
 from __future__ import annotations
 
 import re
-from fractions import Fraction
 from html import escape
 from html.entities import html5
 
@@ -90,10 +89,8 @@ def equation(lhs_mathml: str, lhs_text: str, expr: object) -> Equation:
 
 
 def matrix_from_exact(rows: list[list[str]]) -> sp.ImmutableMatrix:
-    """A matrix of exact rationals from the certificate's ``p/q`` strings (no sympify)."""
+    """A matrix from the certificate's exact entries: ``p/q``, or a constant such as
+    ``-sqrt(10)`` (read by the safe expression parser; no sympify)."""
+    from romsynth.spec.expressions import exact_constant
 
-    def rational(text: str) -> sp.Rational:
-        f = Fraction(text)
-        return sp.Rational(f.numerator, f.denominator)
-
-    return sp.ImmutableMatrix([[rational(v) for v in row] for row in rows])
+    return sp.ImmutableMatrix([[exact_constant(v) for v in row] for row in rows])

@@ -137,25 +137,32 @@ def nominal_sentence(n, problem=None) -> str:
         goal_distance from the goal (or, without a goal, where it ended).
     """
     unit = _seconds(problem)
+    run = _nominal_from(problem)
     if n.left_workspace:
         at = "" if n.left_at is None else f" at t = {n.left_at:g} {unit}"
         return (
-            f"The nominal run from the declared start left the workspace Y{at}: from there "
-            "on the certificate says nothing about it."
+            f"{run} left the workspace Y{at}: from there on the certificate says nothing about it."
         )
     if n.reached_goal:
         at = "" if n.reached_at is None else f" at t = {n.reached_at:g} {unit}"
-        return f"The nominal run from the declared start reached the goal {n.goal}{at}, inside Y."
+        return f"{run} reached the goal {n.goal}{at}, inside Y."
     if n.goal is not None:
         return (
-            f"The nominal run from the declared start stayed in Y but did not reach the goal "
+            f"{run} stayed in Y but did not reach the goal "
             f"{n.goal} within {num(n.goal_tolerance)}: it ended (t = {n.horizon:g} {unit}) at "
             f"distance {num(n.goal_distance)} from it."
         )
     return (
-        f"The nominal run from the declared start stayed in Y over {n.horizon:g} {unit} and "
+        f"{run} stayed in Y over {n.horizon:g} {unit} and "
         f"ended at pi(x) = {n.end}; the problem declares no goal."
     )
+
+
+def _nominal_from(problem) -> str:
+    """Where the nominal run starts: the declared start point, or the start box's centre."""
+    if problem is not None and problem.start.point is None:
+        return "The nominal run from the centre of the start box"
+    return "The nominal run from the declared start"
 
 
 def _tiny(margin, scale) -> bool:

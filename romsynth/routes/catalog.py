@@ -160,6 +160,16 @@ def _require_polynomial(dynamics) -> None:
             + "; ".join(b if len(b) <= 120 else b[:120] + "..." for b in bad[:2])
             + "); use route: local"
         )
+    field = list(dynamics.A * sp.Matrix(z) + dynamics.phi) + list(dynamics.E) + list(dynamics.C)
+    irrational = sorted({sp.sstr(c) for e in field for c in sp.Poly(e, *z).coeffs()
+                         if not c.is_Rational}, key=len)  # fmt: skip
+    if irrational:
+        raise RouteRefusal(
+            "the SOS route's exact Gram checks need rational coefficients, but the closed "
+            f"loop has the irrational coefficient(s) {', '.join(irrational[:3])}: write the "
+            "constant as a decimal (a rational), or use route: lmi or local, whose exact "
+            "checks enclose irrational entries"
+        )
 
 
 class EmpiricalRoute:

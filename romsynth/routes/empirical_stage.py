@@ -19,7 +19,7 @@ from romsynth.certificate.records import Condition, Quantity
 from romsynth.core import exact
 from romsynth.core.stage import Applied, Context, Refusal
 from romsynth.routes.protocol import matrix_record
-from romsynth.theorem import arithmetic as thm
+from romsynth.theorem.gains import gains_of
 from romsynth.theorem.records import (
     Records,
     bound_condition,
@@ -104,25 +104,21 @@ def _fitted_records(ctx: Context, expressions, coord_bounds, P) -> Records:
 
 def _best_fit(s, fit, delta: Fraction):
     """The (c, lambda, iota, mu) of the fitted pairs with the smallest c (ties: larger mu)."""
-    safety = s.problem.safety
-    alpha, eps = exact.to_fraction(safety.alpha), exact.to_fraction(safety.epsilon)
-    sigma = None if safety.sigma is None else exact.to_fraction(safety.sigma)
+    gains = gains_of(s.problem)
     best = None
     for lam, iota in zip(fit.decays, fit.iotas, strict=True):
         lam_q, iota_q = exact.to_fraction(float(lam)), exact.to_fraction(float(iota))
         mu = s.problem.certificate.mu
-        mu = thm.mu_max(Fraction(1), lam_q, alpha, eps) if mu is None else exact.to_fraction(mu)
+        mu = gains.mu_max(Fraction(1), lam_q) if mu is None else exact.to_fraction(mu)
         if mu <= 0:
             continue
-        c = thm.inflation(alpha, mu, iota_q, sigma, delta)
+        c = gains.inflation(mu, iota_q, delta)
         if best is None or c < best[0] or (c == best[0] and mu > best[3]):
             best = (c, lam_q, iota_q, mu)
     return best
 
 
 def _theorem(s, fit, bounds, cap: float, expressions, coord_bounds) -> Records:
-    safety = s.problem.safety
-    alpha, eps = exact.to_fraction(safety.alpha), exact.to_fraction(safety.epsilon)
     delta = Fraction(0) if not bounds.delta.value else exact.to_fraction(float(bounds.delta.value))
     c, lam, iota, mu = _best_fit(s, fit, delta)
     limit = min(float(b) ** 2 for b in coord_bounds) * (1 - 1e-9)
@@ -137,17 +133,15 @@ def _theorem(s, fit, bounds, cap: float, expressions, coord_bounds) -> Records:
     conditions += [
         _fitted_decay(fit, lam, iota),
         _fitted_beta(beta, lam, iota),
-        gain_condition(Fraction(1), lam, alpha, eps, mu, "empirical"),
+        gain_condition(Fraction(1), lam, gains_of(s.problem), mu, "empirical"),
         region_closure(c, cap, float(c) <= cap, cap, "empirical"),
     ]
-    v0 = None
-    if s.problem.start.point is not None:
-        z0 = s.enclose_start(expressions)
-        n = len(expressions)
-        identity = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
-        v0 = None if z0 is None else exact.quadratic_form_upper(identity, z0)
+    z0 = s.enclose_start(expressions)  # over the start box X0 for a start box
+    n = len(expressions)
+    identity = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+    v0 = None if z0 is None else exact.quadratic_form_upper(identity, z0)
     conditions += start_condition(s, v0, beta, c, mu)
-    constants = [bounds.delta] + _fitted_constants(lam, iota, beta, mu, alpha, eps, c, cap)
+    constants = [bounds.delta] + _fitted_constants(lam, iota, beta, mu, s.problem.safety, c, cap)
     matrices = {"P": matrix_record(np.eye(len(expressions)))}
     guarantee = explain.guarantee_sentence(c)
     return Records(tuple(conditions), tuple(constants), matrices, guarantee)
@@ -167,7 +161,7 @@ def _fitted_beta(beta: Fraction, lam: Fraction, iota: Fraction) -> Condition:
     )
 
 
-def _fitted_constants(lam, iota, beta, mu, alpha, eps, c, cap: float) -> list[Quantity]:
+def _fitted_constants(lam, iota, beta, mu, safety, c, cap: float) -> list[Quantity]:
     table = (
         ("rho", Fraction(1), "symbolic", "normalised"),
         ("lambda", lam, "empirical", "fitted on simulations"),
@@ -179,12 +173,12 @@ def _fitted_constants(lam, iota, beta, mu, alpha, eps, c, cap: float) -> list[Qu
             "the largest inside the coordinate bounds, or 1.05 iota/lambda",
         ),
         ("mu", mu, "symbolic", "mu_max = 4 rho (lambda - alpha) / eps"),
-        ("alpha", alpha, "symbolic", "declared"),
-        ("epsilon", eps, "symbolic", "declared"),
+        ("alpha", safety.alpha, "symbolic", "declared"),
+        ("epsilon", safety.epsilon, "symbolic", "declared"),
         ("c", c, "empirical", "(sigma delta^2/4 + iota/mu) / alpha"),
         ("cbar", exact.to_fraction(float(cap)), "symbolic", "the region of the ISSf proof"),
     )
     return [
-        Quantity(name, float(value), label, how, exact=exact.fraction_text(value))
+        Quantity(name, float(value), label, how, exact=exact.number_text(value))
         for name, value, label, how in table
     ]

@@ -35,7 +35,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from romsynth.core import exact
+from romsynth.core import enclosed, exact
 from romsynth.core.errors import ProblemError, SolverUnavailableError
 
 __all__ = [
@@ -112,6 +112,32 @@ def max_decay(A: np.ndarray) -> float:
     """-2 max Re eig(A): the supremum of decay rates of V = z'Pz for zdot = A z."""
     A = finite_data(A=A)[0]
     return float(-2.0 * np.max(np.linalg.eigvals(A).real))
+
+
+def decay_supremum(A: object) -> tuple[object, float]:
+    """-2 max Re eig(A) exactly (a sympy number) and as a float, or (None, float).
+
+    Exact when sympy finds every eigenvalue in closed form from the factored
+    characteristic polynomial (factors up to degree 2: no Cardano or Ferrari formulas),
+    e.g. ``2*sqrt(10)`` for A = -sqrt(10) I; otherwise only the float of
+    :func:`max_decay` (numerical eigenvalues) is known.
+    """
+    import sympy as sp
+
+    numeric = max_decay(np.array(A, dtype=float))
+    M = sp.Matrix(A)
+    chi = M.charpoly()  # a PurePoly in its own generator
+    roots = sp.roots(chi.as_expr(), chi.gens[0], cubics=False, quartics=False)
+    if sum(roots.values()) != M.shape[0]:
+        return None, numeric
+    parts = [sp.nsimplify(sp.re(r)) if r.is_Rational else sp.re(r) for r in roots]
+    values = [sp.N(p, 60) for p in parts]
+    best = max(range(len(parts)), key=lambda i: values[i])
+    rivals = [i for i in range(len(parts)) if i != best and abs(values[i] - values[best]) < 1e-40]
+    if any(sp.simplify(parts[i] - parts[best]) != 0 for i in rivals):
+        return None, numeric  # two real parts too close to order without more work
+    top = sp.simplify(-2 * parts[best])
+    return top, float(top)
 
 
 def finite_data(**matrices: object) -> list[np.ndarray]:
@@ -315,32 +341,65 @@ def check_solution(
 
     The solver's P is symmetrised exactly; gamma is rounded *up* by ``gamma_slack``
     (relative) before the check, and lambda is the exact rational of the float tried.
-    Only the exact elimination decides.
+    Only the exact elimination decides. Irrational entries of A, E, C (a gain sqrt(10))
+    are enclosed by rationals and the enclosure is accounted for (:func:`exact_data`).
     """
     if not answer.found:
         raise ValueError("no answer to check")
-    A_ = exact.to_rational_matrix(A)
-    C_ = exact.to_rational_matrix(C)
+    A_, E_, C_ = exact_data(A, E, C)
     P = exact.symmetrize(exact.to_rational_matrix(answer.P))
     lam = exact.to_fraction(answer.decay)
     rho = Fraction(1)
     gamma = (
         exact.to_fraction(answer.gamma * (1 + gamma_slack) + 1e-12) if answer.gamma else Fraction(0)
     )
-    top = exact.add(
-        exact.add(exact.matmul(exact.transpose(A_), P), exact.matmul(P, A_)), exact.scale(lam, P)
-    )
-    E_rows = exact.to_rational_matrix(E) if np.asarray(E).size else []
-    if E_rows and E_rows[0]:
-        PE = exact.matmul(P, E_rows)
-        q = len(E_rows[0])
-        M = exact.block([[top, PE], [exact.transpose(PE), exact.scale(-gamma, exact.identity(q))]])
+    top = decay_block(A_, P, exact.scale(lam, P))
+    if E_ is not None:
+        PE = enclosed.point(P) @ E_
+        q = len(E_.mid[0])
+        M = enclosed.block([[top, PE], [PE.T, enclosed.point(scaled_identity(q, -gamma))]])
     else:
         M = top
-    lyap2 = exact.prove_negative_semidefinite_with_margin(exact.symmetrize(M))
-    CtC = exact.matmul(exact.transpose(C_), C_)
-    lyap1 = exact.prove_positive_semidefinite_with_margin(exact.add(P, exact.scale(-rho, CtC)))
+    lyap2 = prove_negative(M)
+    CtC = (C_.T @ C_).symmetric()
+    lyap1 = exact.prove_positive_semidefinite_with_margin(
+        exact.add(P, exact.scale(-rho, CtC.mid)), CtC.spread() * rho
+    )
     return LmiCheck(lam, gamma, rho, P, lyap2, lyap1)
+
+
+def exact_data(A: object, E: object, C: object):
+    """A, E (None when there is no disturbance input) and C as enclosed rational matrices.
+
+    Rational entries are exact; an irrational constant is enclosed by
+    :func:`romsynth.bounds.compiler.constant_interval` (256 bits, outward rounded), and
+    every check built from them proves its inequality for the whole enclosure.
+    """
+    from romsynth.bounds.compiler import constant_interval
+
+    A_ = enclosed.enclosed(A, constant_interval)
+    C_ = enclosed.enclosed(C, constant_interval)
+    has_e = np.asarray(E).size and len(np.asarray(E, dtype=object)[0])
+    E_ = enclosed.enclosed(E, constant_interval) if has_e else None
+    return A_, E_, C_
+
+
+def decay_block(
+    A_: enclosed.EnclosedMatrix, P: exact.RationalMatrix, extra: exact.RationalMatrix
+) -> enclosed.EnclosedMatrix:
+    """A'P + PA + extra, for an exact P and an exact extra term (lambda P, tau L^2 I, ...)."""
+    Pm = enclosed.point(P)
+    return A_.T @ Pm + Pm @ A_ + enclosed.point(extra)
+
+
+def prove_negative(M: enclosed.EnclosedMatrix) -> exact.DefinitenessProof:
+    """Prove sym(M) <= -margin I for every matrix of the enclosure (exact elimination)."""
+    S = M.symmetric()
+    return exact.prove_negative_semidefinite_with_margin(S.mid, S.spread())
+
+
+def scaled_identity(n: int, value: Fraction) -> exact.RationalMatrix:
+    return exact.scale(value, exact.identity(n))
 
 
 class SectorProgram(BoundedRealProgram):
@@ -423,27 +482,25 @@ def check_sector_solution(answer: LmiAnswer, A, E, C, L: float, gamma_slack: flo
     p = len(P)
     tau = exact.to_fraction(answer.tau)
     Lq = exact.to_fraction(float(L))
-    A_ = exact.to_rational_matrix(A)
-    top = exact.add(
-        exact.add(exact.matmul(exact.transpose(A_), P), exact.matmul(P, A_)),
-        exact.add(exact.scale(base.decay, P), exact.scale(tau * Lq * Lq, exact.identity(p))),
+    A_, E_, _ = exact_data(A, E, C)
+    top = decay_block(
+        A_, P, exact.add(exact.scale(base.decay, P), scaled_identity(p, tau * Lq * Lq))
     )
-    E_rows = exact.to_rational_matrix(E) if np.asarray(E).size else []
-    if E_rows and E_rows[0]:
-        q = len(E_rows[0])
-        PE = exact.matmul(P, E_rows)
-        zero = [[Fraction(0)] * p for _ in range(q)]
-        M = exact.block(
+    Pm, corner = enclosed.point(P), enclosed.point(scaled_identity(p, -tau))
+    if E_ is not None:
+        q = len(E_.mid[0])
+        PE = Pm @ E_
+        zero = enclosed.point([[Fraction(0)] * p for _ in range(q)])
+        M = enclosed.block(
             [
-                [top, PE, P],
-                [exact.transpose(PE), exact.scale(-base.gamma, exact.identity(q)), zero],
-                [P, exact.transpose(zero), exact.scale(-tau, exact.identity(p))],
+                [top, PE, Pm],
+                [PE.T, enclosed.point(scaled_identity(q, -base.gamma)), zero],
+                [Pm, zero.T, corner],
             ]
         )
     else:
-        M = exact.block([[top, P], [P, exact.scale(-tau, exact.identity(p))]])
-    lyap2 = exact.prove_negative_semidefinite_with_margin(exact.symmetrize(M))
-    return SectorCheck(base.decay, base.gamma, base.rho, P, lyap2, base.lyap1, tau, Lq)
+        M = enclosed.block([[top, Pm], [Pm, corner]])
+    return SectorCheck(base.decay, base.gamma, base.rho, P, prove_negative(M), base.lyap1, tau, Lq)
 
 
 @dataclass(frozen=True)

@@ -49,11 +49,14 @@ class Route(Protocol):
 
 def matrix_record(m) -> dict[str, object]:
     """A matrix (exact rationals, sympy or numpy) as the certificate stores it: float rows
-    and their exact twins."""
-    rows = exact.to_rational_matrix(m) if np.asarray(m).size else []
+    and their exact twins (``p/q``, or sympy's text of an irrational constant such as
+    ``-sqrt(10)``)."""
+    if not np.asarray(m).size:
+        return {"rows": [], "exact": []}
+    rows = m.tolist() if isinstance(m, sp.MatrixBase) else np.asarray(m, dtype=object).tolist()
     return {
         "rows": [[float(v) for v in row] for row in rows],
-        "exact": [[exact.fraction_text(v) for v in row] for row in rows],
+        "exact": [[exact.number_text(v) for v in row] for row in rows],
     }
 
 
@@ -96,7 +99,7 @@ class QuadraticFunction:
         title, extra = _lmi_form(check)
         lyap2 = Condition.stated(
             "lyap2",
-            explain.decay_lmi(title, solver, check.lyap2.margin),
+            explain.decay_lmi(title, solver, check.lyap2.margin, check.lyap2.spread),
             check.lyap2.holds,
             "sdp+check",
             value=check.decay,
@@ -106,11 +109,12 @@ class QuadraticFunction:
                 "gamma": exact.fraction_text(check.gamma),
                 "margin": exact.fraction_text(check.lyap2.margin),
                 **extra,
+                **_spread(check.lyap2),
             },
         )
         lyap1 = Condition.stated(
             "lyap1",
-            explain.lmi_lyap1(check.lyap1.margin),
+            explain.lmi_lyap1(check.lyap1.margin, check.lyap1.spread),
             check.lyap1.holds,
             "sdp+check",
             value=check.rho,
@@ -118,9 +122,16 @@ class QuadraticFunction:
             exact={
                 "rho": exact.fraction_text(check.rho),
                 "margin": exact.fraction_text(check.lyap1.margin),
+                **_spread(check.lyap1),
             },
         )
         return [lyap2, lyap1]
+
+
+def _spread(proof) -> dict[str, str]:
+    """The enclosure radius a check accounted for (recorded only when irrational entries)."""
+    spread = getattr(proof, "spread", 0)
+    return {"enclosure_spread": exact.fraction_text(spread)} if spread else {}
 
 
 def _lmi_form(check) -> tuple[str, dict[str, str]]:
@@ -158,13 +169,11 @@ class PolynomialFunction:
 
     def start_value(self, s) -> Fraction | None:
         """A rigorous upper bound of V(z0), z0 = T(x0, kappa(pi(x0))), by the bounder."""
-        from romsynth.bounds import Box, sup
+        from romsynth.bounds import sup
 
         z0 = s.start_z0()
         V = self.check.V.subs(dict(zip(self.symbols, z0, strict=True)), simultaneous=True)
-        y0 = s.start_y
-        box = Box(tuple(s.problem.rom.states), tuple(y0), tuple(y0))
-        result = sup(V, box, quantity="V(x0)", time_limit=2.0)
+        result = sup(V, s.start_box_of(V), quantity="V(x0)", time_limit=2.0)
         return None if result.rigorous is None else exact.to_fraction(result.rigorous)
 
     def V(self, z) -> sp.Expr:

@@ -1,4 +1,5 @@
-"""The joint sector LMI: a remainder bounded by ||phi|| <= L ||z|| + L_w ||w|| (cert. doc, sec. 3).
+"""The joint sector LMI: a remainder bounded by ||phi|| <= L ||z|| + L_w ||w||
+(docs/method.md, section 3).
 
 When the local route's remainder depends on the disturbance w as well as on z (a
 feed-forward that tilts the operating point, coefficients of rdot that vary along the
@@ -26,8 +27,18 @@ from fractions import Fraction
 
 import numpy as np
 
-from romsynth.core import exact
-from romsynth.routes.lmi import ETA, LmiAnswer, LmiCheck, _solver_order, check_solution
+from romsynth.core import enclosed, exact
+from romsynth.routes.lmi import (
+    ETA,
+    LmiAnswer,
+    LmiCheck,
+    _solver_order,
+    check_solution,
+    decay_block,
+    exact_data,
+    prove_negative,
+    scaled_identity,
+)
 
 __all__ = ["JointSectorProgram", "JointSectorCheck", "check_joint_sector_solution"]
 
@@ -127,24 +138,21 @@ def check_joint_sector_solution(
     p = len(P)
     tau = exact.to_fraction(answer.tau)
     Lq, Lw = exact.to_fraction(float(L)), exact.to_fraction(float(L_w))
-    A_ = exact.to_rational_matrix(A)
-    E_ = exact.to_rational_matrix(E)
-    q = len(E_[0])
-    top = exact.add(
-        exact.add(exact.matmul(exact.transpose(A_), P), exact.matmul(P, A_)),
-        exact.add(exact.scale(lam, P), exact.scale(2 * tau * Lq * Lq, exact.identity(p))),
-    )
-    PE = exact.matmul(P, E_)
-    zero = [[Fraction(0)] * p for _ in range(q)]
-    middle = exact.scale(2 * tau * Lw * Lw - gamma, exact.identity(q))
-    M = exact.block(
+    A_, E_, _ = exact_data(A, E, C)
+    q = len(E_.mid[0])
+    top = decay_block(A_, P, exact.add(exact.scale(lam, P), scaled_identity(p, 2 * tau * Lq * Lq)))
+    Pm = enclosed.point(P)
+    PE = Pm @ E_
+    zero = enclosed.point([[Fraction(0)] * p for _ in range(q)])
+    middle = enclosed.point(scaled_identity(q, 2 * tau * Lw * Lw - gamma))
+    M = enclosed.block(
         [
-            [top, PE, P],
-            [exact.transpose(PE), middle, zero],
-            [P, exact.transpose(zero), exact.scale(-tau, exact.identity(p))],
+            [top, PE, Pm],
+            [PE.T, middle, zero],
+            [Pm, zero.T, enclosed.point(scaled_identity(p, -tau))],
         ]
     )
-    lyap2 = exact.prove_negative_semidefinite_with_margin(exact.symmetrize(M))
+    lyap2 = prove_negative(M)
     return JointSectorCheck(lam, gamma, base.rho, P, lyap2, base.lyap1, tau, Lq, Lw)
 
 
@@ -270,33 +278,33 @@ def check_row_sector_solution(
     p = len(P)
     tau = [max(exact.to_fraction(float(t)), Fraction(0)) for t in taus]
     Lzq = [[exact.to_fraction(float(v)) for v in row] for row in Lz]
-    E_ = exact.to_rational_matrix(E) if np.asarray(E).size else []
-    q = len(E_[0]) if E_ and E_[0] else 0
+    A_, E_, _ = exact_data(A, E, C)
+    q = len(E_.mid[0]) if E_ is not None else 0
     Lwq = [[exact.to_fraction(float(v)) for v in row] for row in Lw] if q else [[]] * p
     Wz, Ww = row_weights(Lzq, Lwq)
-    A_ = exact.to_rational_matrix(A)
-    top = exact.add(
-        exact.add(exact.matmul(exact.transpose(A_), P), exact.matmul(P, A_)),
-        exact.scale(lam, P),
-    )
+    extra = exact.scale(lam, P)
     for j in range(p):
-        top[j][j] += sum((tau[i] * Wz[i][j] for i in range(p)), Fraction(0))
-    corner = [[-tau[i] if i == j else Fraction(0) for j in range(p)] for i in range(p)]
+        extra[j][j] += sum((tau[i] * Wz[i][j] for i in range(p)), Fraction(0))
+    top = decay_block(A_, P, extra)
+    Pm = enclosed.point(P)
+    corner = enclosed.point(
+        [[-tau[i] if i == j else Fraction(0) for j in range(p)] for i in range(p)]
+    )
     if q:
-        PE = exact.matmul(P, E_)
-        middle = exact.scale(-gamma, exact.identity(q))
+        PE = Pm @ E_
+        middle = scaled_identity(q, -gamma)
         for k in range(q):
             # a row without w entries (phi independent of w, E w still present) adds nothing
             middle[k][k] += sum(
                 (tau[i] * Ww[i][k] for i in range(p) if k < len(Ww[i])), Fraction(0)
             )
-        zero = [[Fraction(0)] * p for _ in range(q)]
-        M = exact.block(
-            [[top, PE, P], [exact.transpose(PE), middle, zero], [P, exact.transpose(zero), corner]]
+        zero = enclosed.point([[Fraction(0)] * p for _ in range(q)])
+        M = enclosed.block(
+            [[top, PE, Pm], [PE.T, enclosed.point(middle), zero], [Pm, zero.T, corner]]
         )
     else:
-        M = exact.block([[top, P], [P, corner]])
-    lyap2 = exact.prove_negative_semidefinite_with_margin(exact.symmetrize(M))
+        M = enclosed.block([[top, Pm], [Pm, corner]])
+    lyap2 = prove_negative(M)
     return RowSectorCheck(
         lam,
         gamma,

@@ -84,7 +84,16 @@ class StabilityStage:
         )
 
     def apply(self, ctx: Context) -> Applied:
-        return Applied(ctx)
+        from romsynth.routes.lmi import decay_supremum
+
+        top, value = decay_supremum(ctx.dynamics.A)
+        if top is None:
+            how = "-2 max Re eig(A), numerical eigenvalues (no closed form found)"
+            sup = Quantity("lambda_sup", value, "sampled", how, exact=exact.number_text(value))
+        else:
+            how = "-2 max Re eig(A), exact eigenvalues of the exact A"
+            sup = Quantity("lambda_sup", value, "symbolic", how, exact=exact.number_text(top))
+        return Applied(ctx, (), (sup,))
 
 
 # --------------------------------------------------------------------------- sector
@@ -261,9 +270,15 @@ class SweepStage:
         E = _disturbance_input(ctx)
         program = route.program(ctx, E)
         alpha = float(p.safety.alpha)
-        top = _top_decay(dynamics)
+        sup = ctx.constant("lambda_sup")  # the stability stage's
+        top = sup.value if sup is not None else _top_decay(dynamics)
         grid = decay_grid(alpha, top, int(p.certificate.option("lambda_samples", 40)))
-        ctx.stage(f"LMI sweep: {len(grid)} decay rates in ({alpha:.4g}, {top:.6g})")
+        shown = (
+            f"{sup.exact} = {top:.6g}"
+            if sup is not None and sup.label == "symbolic"
+            else f"{top:.6g}"
+        )
+        ctx.stage(f"LMI sweep: {len(grid)} decay rates in ({alpha:.4g}, {shown})")
         functions, points = sweep(program, grid, lambda a, c: route.wrap(a, c, dynamics))
         ctx.stage(f"LMI sweep: {len(functions)} of {len(points)} answers passed the exact check")
         candidates = Candidates(functions, points)

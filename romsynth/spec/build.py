@@ -696,6 +696,28 @@ class _Builder:
         self, x: tuple, y: tuple, r: tuple, r_ff: tuple, z: tuple
     ) -> CertificateSpec:
         section = self.spec.certificate
+        w_bound = None
+        if section.disturbance_bound is not None:
+            w_bound = rounded(  # irrational: rounded down, the box lies inside the declared
+                self.constant(
+                    section.disturbance_bound, ("certificate", "disturbance_bound"), positive=True
+                ),
+                "down",
+            )
+        return CertificateSpec(
+            section.route,
+            self.build_workspace(y),
+            self.build_coordinates(x, r, r_ff, z),
+            self.build_mu(),
+            self.route_options(),
+            self.build_chart(x),
+            w_bound,
+        )
+
+    def build_workspace(self, y: tuple) -> WorkspaceBox:
+        """certificate.workspace: one interval per ROM state; irrational ends rounded
+        outward, so the box every bound is taken over contains the declared Y."""
+        section = self.spec.certificate
         path = ("certificate", "workspace")
         names = [s.name for s in y]
         if set(section.workspace) != set(names):
@@ -713,41 +735,38 @@ class _Builder:
                 path, f"expected one interval per ROM state ({', '.join(names)}): {detail}"
             )
         bounds = [self.interval(section.workspace[n], path + (n,), strict=True) for n in names]
-        workspace = WorkspaceBox(y, tuple(b[0] for b in bounds), tuple(b[1] for b in bounds))
-        coordinates = None
-        if section.error_coordinates is not None:
-            coordinates = tuple(
-                ErrorCoordinate(
-                    z[i],
-                    self.scalar(
-                        e.expr,
-                        ("certificate", "error_coordinates", i, "expr"),
-                        x + r + r_ff,
-                        "T(x, r, r_ff)",
-                    ),
-                    self.constant(
-                        e.bound, ("certificate", "error_coordinates", i, "bound"), positive=True
-                    ),
-                )
-                for i, e in enumerate(section.error_coordinates)
+        lower = tuple(rounded(b[0], "down") for b in bounds)
+        upper = tuple(rounded(b[1], "up") for b in bounds)
+        return WorkspaceBox(y, lower, upper)
+
+    def build_coordinates(self, x: tuple, r: tuple, r_ff: tuple, z: tuple):
+        """certificate.error_coordinates: T(x, r, r_ff) and the bounds of D (an irrational
+        bound rounded down, so D lies inside the declared one)."""
+        declared = self.spec.certificate.error_coordinates
+        if declared is None:
+            return None
+        out = []
+        for i, e in enumerate(declared):
+            path = ("certificate", "error_coordinates", i)
+            expr = self.scalar(e.expr, path + ("expr",), x + r + r_ff, "T(x, r, r_ff)")
+            bound = self.constant(e.bound, path + ("bound",), positive=True)
+            out.append(ErrorCoordinate(z[i], expr, rounded(bound, "down")))
+        return tuple(out)
+
+    def build_mu(self) -> sp.Expr | None:
+        """certificate.mu: 'auto' (None) or a positive rational."""
+        text = self.spec.certificate.mu
+        if text.strip() == "auto":
+            return None
+        mu = self.constant(text, ("certificate", "mu"), positive=True)
+        if not mu.is_Rational:
+            raise self.fail(
+                ("certificate", "mu"),
+                f"expected a rational number or 'auto', got {mu}: mu defines the set "
+                "W = {h - V/mu + c >= 0} the certificate states, which is kept exact in "
+                "rationals; write a decimal (e.g. 1.4142) or use 'auto'",
             )
-        mu = None
-        if section.mu.strip() != "auto":
-            mu = self.constant(section.mu, ("certificate", "mu"), positive=True)
-        w_bound = None
-        if section.disturbance_bound is not None:
-            w_bound = self.constant(
-                section.disturbance_bound, ("certificate", "disturbance_bound"), positive=True
-            )
-        return CertificateSpec(
-            section.route,
-            workspace,
-            coordinates,
-            mu,
-            self.route_options(),
-            self.build_chart(x),
-            w_bound,
-        )
+        return mu
 
     def build_chart(self, x: tuple) -> tuple[tuple[sp.Symbol, sp.Expr], ...] | None:
         """certificate.chart: states on a manifold, each a function of the remaining states."""
@@ -783,6 +802,24 @@ class _Builder:
         if options is None:
             options = _DEFAULT_OPTIONS[section.route]()
         return tuple(options.model_dump().items())
+
+
+def rounded(value: sp.Expr, side: str) -> sp.Expr:
+    """A rational in place of an irrational set bound (``sqrt(26)``), on the safe ``side``.
+
+    The workspace Y and the domain D are boxes every bound and check is taken over; an
+    irrational end is replaced by the rational end of a 256-bit interval enclosure of it
+    ("up" or "down", about 1e-76 away), so Y is rounded outward (it contains the declared
+    box) and the coordinate bounds and the disturbance box inward (D lies inside the
+    declared one), and every exact stage works on rationals. A rational stays as it is.
+    """
+    if value.is_Rational:
+        return value
+    from romsynth.bounds.compiler import constant_interval
+
+    lo, hi = constant_interval(value)
+    end = hi if side == "up" else lo
+    return sp.Rational(end.numerator, end.denominator)
 
 
 _DEFAULT_OPTIONS: dict[str, Callable[[], pydantic.BaseModel]] = {

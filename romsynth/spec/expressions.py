@@ -46,6 +46,7 @@ from romsynth.core.errors import ExpressionError
 __all__ = [
     "Value",
     "parse_expression",
+    "exact_constant",
     "check_identifier",
     "SCALAR_FUNCTIONS",
     "MATRIX_FUNCTIONS",
@@ -283,6 +284,20 @@ def parse_expression(
         detail = str(exc)
         detail = detail if len(detail) <= 100 else detail[:97] + "..."
         raise ExpressionError(f"the expression cannot be built exactly ({detail})") from None
+
+
+def exact_constant(text: object) -> sp.Expr:
+    """An exact number recorded as text: ``p/q`` or a constant such as ``-sqrt(10)``.
+
+    Read with the safe parser (no names but ``pi`` and ``E``, no ``sympify``); anything
+    that is not a finite real constant raises :class:`ExpressionError`.
+    """
+    value = parse_expression(text, {"E": sp.E})
+    if not isinstance(value, sp.Expr) or value.free_symbols or not value.is_number:
+        raise ExpressionError(f"{str(text)[:60]!r} is not an exact constant")
+    if value.is_real is False or value.has(sp.oo, -sp.oo, sp.zoo, sp.nan):
+        raise ExpressionError(f"{str(text)[:60]!r} is not a finite real constant")
+    return value
 
 
 def _parse_expression(text: object, names: Mapping[str, Value], budget: Budget) -> Value:

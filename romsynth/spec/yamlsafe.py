@@ -9,7 +9,10 @@ this module; PyYAML's constructors never run. The rules:
   would read it as octal 8) with a message;
 - anchors, aliases and explicit tags (``!!python/object`` and friends) are errors;
 - duplicate keys are errors, keys must be plain scalars;
-- one document per file, a size cap and a nesting cap.
+- one document per file, a size cap and a nesting cap;
+- an expression that YAML split at a comma inside a call (``[k*atan2(a, b), 0]`` is the
+  three entries ``k*atan2(a``, ``b)``, ``0``) is refused with the expression quoted
+  (:mod:`romsynth.spec.flowsplit`).
 
 The result is a tree of ``str``, ``list`` and ``dict`` plus a map from field paths to
 line numbers, used to point error messages at the right line.
@@ -147,9 +150,25 @@ def load_yaml_text(text: str, file: str) -> LoadedYaml:
         loader.dispose()
     if node is None:
         raise ProblemError("the file is empty: expected a mapping of problem fields", "", file)
+    _refuse_split(node, file)
     lines: dict[Path, int] = {}
     data = _walk(node, (), lines, file)
     return LoadedYaml(data, lines)
+
+
+def _refuse_split(node: Node, file: str) -> None:
+    """An expression YAML split at a comma in a flow list or mapping: say to quote it."""
+    from romsynth.spec.flowsplit import flow_splits
+
+    splits = flow_splits(node)
+    if not splits:
+        return
+    split = splits[0]
+    parent = split.path[:-1]  # the flow list (a flow mapping is shown alone)
+    in_list = split.suggestion.startswith("[")
+    key = parent[-1] if in_list and parent and isinstance(parent[-1], str) else None
+    field = f"{key}: " if key is not None else ""
+    raise ProblemError(split.message(field), format_path(split.path), file, split.line)
 
 
 def _walk(node: Node, path: Path, lines: dict[Path, int], file: str) -> object:

@@ -17,7 +17,7 @@ import sympy as sp
 from romsynth.certificate import explain
 from romsynth.certificate.records import Condition, Quantity
 from romsynth.core import exact
-from romsynth.theorem import arithmetic as thm
+from romsynth.theorem.gains import Gains, gains_of
 from romsynth.theorem.region import DELTA_METHOD, Bounds
 from romsynth.theorem.search import CAP_FACTOR, Final, Outcome, box_comparison, w_box
 from romsynth.theorem.start import start_condition
@@ -177,22 +177,23 @@ def _conclusion(s, bounds: Bounds, final: Final) -> list[Condition]:
     """The gain condition, the region's closure, the start in W and Omega_beta in D."""
     outcome = final.outcome
     check = outcome.check
-    safety = s.problem.safety
-    alpha, eps = exact.to_fraction(safety.alpha), exact.to_fraction(safety.epsilon)
     label = weakest([q.label for q in bounds.all()] + ["sdp+check"])
     out = [
-        gain_condition(check.rho, check.decay, alpha, eps, outcome.mu, "symbolic"),
+        gain_condition(check.rho, check.decay, gains_of(s.problem), outcome.mu, "symbolic"),
         region_closure(outcome.c, final.cbar, final.closed, final.cap, label),
     ]
-    out += start_condition(s, outcome.v0, outcome.beta.beta, outcome.c, outcome.mu)
+    out += start_condition(
+        s, outcome.v0, outcome.beta.beta, outcome.c, outcome.mu, outcome.function
+    )
     out += _domain_conditions(s.dynamics, outcome)
     return out
 
 
-def gain_condition(rho, decay, alpha, eps, mu, label: str) -> Condition:
-    """eq. (gain-conditions): lambda >= alpha + eps mu / (4 rho), in exact rationals."""
-    gain = thm.gain_condition_margin(rho, decay, alpha, eps, mu)
-    words = explain.gain_condition(decay, alpha, eps, mu, rho)
+def gain_condition(rho, decay, gains: Gains, mu, label: str) -> Condition:
+    """eq. (gain-conditions): lambda >= alpha + eps mu / (4 rho), in exact rationals
+    (irrational gains at their conservative rational ends, :mod:`romsynth.theorem.gains`)."""
+    gain = gains.gain_margin(rho, decay, mu)
+    words = explain.gain_condition(decay, gains.alpha[1], gains.epsilon[1], mu, rho)
     return Condition.stated("gain_condition", words, gain >= 0, label, value=decay, margin=gain)
 
 
@@ -260,6 +261,11 @@ def _reach(dynamics, outcome: Outcome) -> tuple[bool, tuple[str, Fraction] | Non
     return ok, worst
 
 
+def _declared(name: str, value) -> Quantity:
+    """A declared gain: exact as written (``sqrt(2)`` stays ``sqrt(2)``)."""
+    return Quantity(name, float(value), "symbolic", "declared", exact=exact.number_text(value))
+
+
 def _constants(s, outcome: Outcome, bounds: Bounds) -> list[Quantity]:
     """rho, lambda, gamma, alpha, epsilon, sigma, wbar, iota, beta, mu, c, alpha_max."""
     check, safety = outcome.check, s.problem.safety
@@ -272,10 +278,9 @@ def _constants(s, outcome: Outcome, bounds: Bounds) -> list[Quantity]:
     q("rho", check.rho, "symbolic", "normalised to 1 (only mu/rho matters)")
     q("lambda", check.decay, "sdp+check", "decay rate of V, checked exactly")
     q("gamma", check.gamma, "sdp+check", "gain of w in the decay LMI, checked exactly")
-    q("alpha", exact.to_fraction(safety.alpha), "symbolic", "declared")
-    q("epsilon", exact.to_fraction(safety.epsilon), "symbolic", "declared")
-    if safety.sigma is not None:
-        q("sigma", exact.to_fraction(safety.sigma), "symbolic", "declared")
+    for name in ("alpha", "epsilon", "sigma"):
+        if getattr(safety, name) is not None:
+            out.append(_declared(name, getattr(safety, name)))
     label = weakest([b.label for b in bounds.all()])
     q("wbar", outcome.wbar, label, "sound bound of sup ||w|| over Omega_beta and Y_c")
     q("iota", outcome.iota, label, "gamma * wbar^2")
@@ -289,7 +294,7 @@ def _constants(s, outcome: Outcome, bounds: Bounds) -> list[Quantity]:
     )
     q("c", outcome.c, label, "(sigma delta^2/4 + iota/mu) / alpha")
     if outcome.mu:
-        top = thm.alpha_max(check.rho, check.decay, outcome.mu, exact.to_fraction(safety.epsilon))
+        top = gains_of(s.problem).alpha_max(check.rho, check.decay, outcome.mu)
         q(
             "alpha_max",
             top,

@@ -29,6 +29,7 @@ import sympy as sp
 from romsynth.certificate.records import Quantity
 from romsynth.core import exact
 from romsynth.theorem import arithmetic as thm
+from romsynth.theorem.gains import gains_of
 from romsynth.theorem.region import (
     Bounds,
     bounds_over,
@@ -281,9 +282,7 @@ def _outcome(s, function, bounds: Bounds) -> Outcome:
 
 
 def _start_value(s, function) -> Fraction | None:
-    """A rigorous upper bound of V(x0), or None (no start point, or not enclosed)."""
-    if s.problem.start.point is None:
-        return None
+    """A rigorous upper bound of V(x0) (of sup V over a start box), or None (not enclosed)."""
     return function.start_value(s)
 
 
@@ -478,8 +477,7 @@ def _cap_up(value: Fraction) -> Fraction:
 def outcome_at(s, function, bounds: Bounds, v0, top: Fraction | None) -> Outcome:
     """beta (Definition 1), mu (eq. (gain-conditions)) and c (Theorem 2) for one candidate."""
     check = function.check
-    safety = s.problem.safety
-    alpha, eps = exact.to_fraction(safety.alpha), exact.to_fraction(safety.epsilon)
+    gains = gains_of(s.problem)
     model = disturbance_model(s.dynamics.w_kind, bounds, check.rho)
     if model is None:
         missing = ", ".join(q.name for q in bounds.all() if q.value is None)
@@ -494,7 +492,7 @@ def outcome_at(s, function, bounds: Bounds, v0, top: Fraction | None) -> Outcome
         prefer_large=model.u1 == 0,
     )
     mu = s.problem.certificate.mu
-    mu = thm.mu_max(check.rho, check.decay, alpha, eps) if mu is None else exact.to_fraction(mu)
+    mu = gains.mu_max(check.rho, check.decay) if mu is None else exact.to_fraction(mu)
     if not beta.feasible:
         return Outcome(function, beta, mu, None, None, None, v0, beta.reason)
     wbar = model.wbar(beta.s)
@@ -507,8 +505,7 @@ def outcome_at(s, function, bounds: Bounds, v0, top: Fraction | None) -> Outcome
     delta = (
         Fraction(0) if bounds.delta.value is None else exact.to_fraction(float(bounds.delta.value))
     )
-    sigma = None if safety.sigma is None else exact.to_fraction(safety.sigma)
-    c = thm.inflation(alpha, mu, iota, sigma, delta)
+    c = gains.inflation(mu, iota, delta)
     return Outcome(function, beta, mu, iota, wbar, c, v0, "")
 
 
@@ -580,7 +577,6 @@ def _box_inflation(s, bounds: Bounds, outcome: Outcome, value: float) -> str:
     """The c that the box bound of delta would give at the same answer, beta and mu."""
     if outcome.mu is None or not outcome.beta.feasible or not outcome.mu > 0:
         return ""
-    safety = s.problem.safety
     delta = exact.to_fraction(float(value))
     q = Quantity("delta", float(value), "interval", "box")
     with_box = dataclasses.replace(bounds, delta=q)
@@ -589,8 +585,7 @@ def _box_inflation(s, bounds: Bounds, outcome: Outcome, value: float) -> str:
         return ""
     wbar = model.wbar(outcome.beta.s)
     iota = _gamma(s, outcome.check) * wbar * wbar
-    sigma = None if safety.sigma is None else exact.to_fraction(safety.sigma)
-    c = thm.inflation(exact.to_fraction(safety.alpha), outcome.mu, iota, sigma, delta)
+    c = gains_of(s.problem).inflation(outcome.mu, iota, delta)
     fixed = outcome.beta.beta * outcome.check.decay > iota
     return (
         f", giving c = {float(c):.6g} instead of {_fmt(outcome.c)}"

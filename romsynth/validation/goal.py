@@ -1,11 +1,12 @@
 """The nominal run from the declared start: did it reach its goal inside the workspace Y?
 
-Evidence, like the rest of validation: the run from ``start.point`` is simulated for
-``start.horizon`` seconds (default: the validation horizon) and stopped where pi(x) leaves
-Y. Its record (the certificate's ``validation.nominal``) says whether it left Y and when,
-where it ended, and, when the problem declares ``start.goal``, its distance to the goal
-and whether it reached it: within ``start.goal_tolerance`` at the end of the run, inside Y
-(the default tolerance is :data:`GOAL_FRACTION` of the diagonal of Y).
+Evidence, like the rest of validation: the run from ``start.point`` (from the centre of
+``start.box``) is simulated for ``start.horizon`` seconds (default: the validation
+horizon) and stopped where pi(x) leaves Y. Its record (the certificate's
+``validation.nominal``) says whether it left Y and when, where it ended, and, when the
+problem declares ``start.goal``, its distance to the goal and whether it reached it:
+within ``start.goal_tolerance`` at the end of the run, inside Y (the default tolerance is
+:data:`GOAL_FRACTION` of the diagonal of Y).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 import sympy as sp
 
 from romsynth.simulation.closed_loop import ClosedLoop, simulate
+from romsynth.simulation.starts import nominal_start
 from romsynth.spec.problem import Problem
 
 __all__ = ["GOAL_FRACTION", "nominal_record"]
@@ -38,7 +40,7 @@ def _projections(problem: Problem, x: np.ndarray) -> np.ndarray:
 
 
 def nominal_record(problem: Problem, loop: ClosedLoop, horizon: float) -> dict | None:
-    """The nominal run's record (``NominalRecord``), or None without a start point.
+    """The nominal run's record (``NominalRecord``) from the start point or box centre.
 
     Parameters
     ----------
@@ -49,11 +51,9 @@ def nominal_record(problem: Problem, loop: ClosedLoop, horizon: float) -> dict |
     horizon
         Seconds simulated when the problem declares no ``start.horizon``.
     """
-    if problem.start.point is None:
-        return None
     if problem.start.horizon is not None:
         horizon = float(problem.start.horizon)
-    x0 = np.array([float(v) for v in problem.start.point])
+    x0 = nominal_start(problem)  # the start point, or the centre of the start box
     traj = simulate(loop, x0, horizon)
     y = _projections(problem, traj.x)
     record = {

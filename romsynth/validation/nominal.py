@@ -4,8 +4,8 @@
 V, with the fields ``t``, ``x``, ``h`` (h(pi(x(t)))), ``V``, ``B`` (h - V/mu),
 ``tracking_error`` (||psi(x) - kappa(pi(x))||), ``lemma1_bound`` (Lemma 1:
 sqrt(V(x0)/rho e^(-lambda t) + iota/(lambda rho))) and the scalars ``c``, ``beta``,
-``mu``, ``lambda_``, ``iota``. Written only for certificates with a start point and the
-constants it needs; the report says "no simulation data" otherwise.
+``mu``, ``lambda_``, ``iota``; from the centre of a start box. Written only for
+certificates with the constants it needs; the report says "no simulation data" otherwise.
 """
 
 from __future__ import annotations
@@ -88,11 +88,11 @@ def write_nominal(
 
 def _constants(problem: Problem, certificate: Certificate) -> dict[str, float] | None:
     """The certificate's beta, mu, c, lambda, iota and rho, or None when the nominal run
-    cannot be drawn (no start point, a missing constant, no P, no error coordinates, a
+    cannot be drawn (a missing constant, no P, no error coordinates, a
     black-box interface)."""
     needed = ("beta", "mu", "c", "lambda", "iota", "rho")
     values = {n: certificate.constant(n) for n in needed}
-    if problem.start.point is None or any(v is None for v in values.values()):
+    if any(v is None for v in values.values()):
         return None
     if certificate.matrices.P is None or problem.interface.black_box:
         return None
@@ -123,5 +123,7 @@ def _simulate(problem: Problem, certificate: Certificate, v: dict, horizon: floa
 
         rom_filter = problem_filter(problem)
     loop = build_closed_loop(problem, rom_filter)
-    x0 = np.array([float(s) for s in problem.start.point])
+    from romsynth.simulation.starts import nominal_start
+
+    x0 = nominal_start(problem)  # the start point, or the centre of the start box
     return simulate(loop, x0, horizon, monitor=monitor)

@@ -28,6 +28,8 @@ import math
 import re
 from fractions import Fraction
 
+import sympy as sp
+
 from romsynth.certificate import explain
 from romsynth.certificate.records import PROOF_LABELS, status_of, status_sentence
 from romsynth.verify.rational import fraction_or_none as _fraction
@@ -48,7 +50,7 @@ KNOWN_CONSTANTS = frozenset(
     {
         "delta", "issf_separation", "cbar", "rho", "lambda", "gamma", "alpha", "epsilon",
         "sigma", "wbar", "iota", "beta", "mu", "c", "alpha_max", "A0", "A1", "A2",
-        "beta_cap", "L", "L_w", "L_rows_max",
+        "beta_cap", "L", "L_w", "L_rows_max", "lambda_sup",
     }
 )  # fmt: skip
 
@@ -113,13 +115,32 @@ def _twin_of(value: float | None, text: object, path: str) -> str | None:
     """None when ``value`` is the nearest double of the exact ``text``, else the problem."""
     exact = _fraction(text)
     if exact is None:
-        return f"{path}: the exact twin {text!r} is not a rational"
+        return _constant_twin(value, text, path)
     if value is None:
         return f"{path}: the exact twin {text} has no double beside it"
     if float(exact) != value:
         return (
             f"{path}: the double {value!r} is not the nearest double of its exact twin "
             f"{text} (= {float(exact)!r})"
+        )
+    return None
+
+
+def _constant_twin(value: float | None, text: object, path: str) -> str | None:
+    """An irrational exact twin (``-sqrt(10)``): ``value`` must be a double next to it."""
+    from romsynth.spec.expressions import ExpressionError, exact_constant
+    from romsynth.verify.enclose import enclosing_interval
+
+    try:
+        lo, hi = enclosing_interval(exact_constant(text))
+    except (ExpressionError, ValueError, TypeError):
+        return f"{path}: the exact twin {text!r} is neither a rational nor an exact constant"
+    if value is None:
+        return f"{path}: the exact twin {text} has no double beside it"
+    if value not in (float(lo), float(hi)):
+        return (
+            f"{path}: the double {value!r} is not the nearest double of its exact twin "
+            f"{text} (in [{float(lo)!r}, {float(hi)!r}])"
         )
     return None
 
@@ -333,9 +354,9 @@ def check_hypotheses(ck, problem, d_is_zero: bool) -> dict[str, Fraction]:
         else f"constants this checker does not re-establish: {unknown}",
         f"constants[{unknown[0]}]" if unknown else "constants",
     )
-    values = {q.name: Fraction(q.exact) for q in cert.constants if q.exact is not None}
+    values = {q.name: _lower_end(q.exact) for q in cert.constants if q.exact is not None}
     _check_signs(ck, values)
-    _check_declared_gains(ck, problem.safety, values)
+    _check_declared_gains(ck, problem.safety, cert)
     _check_delta_label(ck, d_is_zero)
     s = problem.safety
     ck.require(
@@ -376,21 +397,41 @@ def _check_signs(ck, values: dict[str, Fraction]) -> None:
             )
 
 
-def _check_declared_gains(ck, s, values: dict[str, Fraction]) -> None:
-    """alpha, epsilon (and sigma when declared) are the problem's, exactly."""
+def _lower_end(text: str) -> Fraction:
+    """An exact constant's value (a rational) or, for an irrational one (``sqrt(2)``), the
+    lower end of verify's enclosure: enough for the sign checks, which it is used for."""
+    value = _fraction(text)
+    if value is not None:
+        return value
+    from romsynth.spec.expressions import exact_constant
+    from romsynth.verify.enclose import enclosing_interval
+
+    return enclosing_interval(exact_constant(text))[0]
+
+
+def _check_declared_gains(ck, s, cert) -> None:
+    """alpha, epsilon (and sigma when declared) are the problem's, exactly (an irrational
+    gain as the same exact constant: sqrt(2) is sqrt(2))."""
+    from romsynth.spec.expressions import ExpressionError, exact_constant
+
     declared = {"alpha": s.alpha, "epsilon": s.epsilon}
     if s.sigma is not None:
         declared["sigma"] = s.sigma
     for name, value in declared.items():
-        want = Fraction(str(value))
-        if values.get(name) != want:
+        q = cert.constant(name)
+        try:
+            same = q is not None and sp.simplify(exact_constant(q.exact) - value) == 0
+        except (ExpressionError, TypeError):
+            same = False
+        if not same:
             ck.require(
                 "declared_gains",
                 False,
-                f"{name} = {values.get(name)} in the certificate, {want} in the problem",
+                f"{name} = {None if q is None else q.exact} in the certificate, {value} in the "
+                "problem",
                 f"constants[{name}]",
             )
-    if s.sigma is None and "sigma" in values:
+    if s.sigma is None and cert.constant("sigma") is not None:
         ck.require(
             "declared_gains", False, "the certificate has a sigma the problem does not declare",
             "constants[sigma]",
@@ -423,6 +464,10 @@ def compare_condition(
         if rebuilt is None:
             continue
         claimed = _fraction(condition.exact.get(name))
+        if isinstance(rebuilt, tuple):  # [low, high]: a formula of an irrational gain
+            if claimed is not None and rebuilt[0] <= claimed <= rebuilt[1]:
+                continue
+            rebuilt = rebuilt[1]
         if claimed != rebuilt:
             ck.require(
                 f"{key}_{name}",

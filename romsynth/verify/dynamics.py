@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
+import numpy as np
 import sympy as sp
 
 from romsynth.core import symbols
@@ -289,4 +290,44 @@ def check_matrices(ck: Session, model: SymbolicModel, bound_sector: bool = True)
     for name, mine in (("A", dyn.A), ("E", dyn.E), ("C", dyn.C)):
         _compare_matrix(ck, name, mine)
     _check_disturbance(ck, dyn)
+    _check_decay_supremum(ck, dyn.A)
     return dyn
+
+
+def _check_decay_supremum(ck: Session, A: sp.Matrix) -> None:
+    """lambda_sup = -2 max Re eig(A): a ``symbolic`` claim is re-derived from the exact
+    eigenvalues (sympy's closed forms of A's eigenvalues, their real parts compared at 60
+    digits and, when they tie, exactly); a ``sampled`` one is compared with numpy's."""
+    q = ck.cert.constant("lambda_sup")
+    if q is None:
+        return
+    values = A.eigenvals() if q.label == "symbolic" else {}
+    parts = [sp.re(v) for v in values]
+    if q.label == "symbolic" and sum(values.values()) == A.shape[0] and parts:
+        top = -2 * max(parts, key=lambda p: sp.N(p, 60))
+        from romsynth.spec.expressions import ExpressionError, exact_constant
+
+        try:
+            ok = sp.simplify(exact_constant(q.exact) - top) == 0
+        except (ExpressionError, TypeError):
+            ok = False
+        ck.require(
+            "lambda_sup",
+            ok,
+            f"lambda_sup = {q.exact} = -2 max Re eig(A), from A's exact eigenvalues"
+            if ok
+            else f"lambda_sup = {q.exact} is not -2 max Re eig(A) = {top}",
+            "constants[lambda_sup]",
+        )
+        return
+    mine = float(-2 * np.max(np.linalg.eigvals(np.array(A, dtype=float)).real))
+    ok = q.label == "sampled" and abs(mine - q.value) <= 1e-9 * max(1.0, abs(mine))
+    ck.require(
+        "lambda_sup",
+        ok,
+        f"lambda_sup = {q.value:.9g} = -2 max Re eig(A) (numerical, label sampled)"
+        if ok
+        else f"lambda_sup = {q.value!r} ({q.label}) is not -2 max Re eig(A) = {mine!r} "
+        "(numerical) or not re-derivable exactly",
+        "constants[lambda_sup]",
+    )

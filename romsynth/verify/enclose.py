@@ -173,7 +173,7 @@ def _sqrt_up(value: fmpq, bits: int = 64) -> fmpq:
     return root
 
 
-def enclosing_interval(value: object) -> tuple[Fraction, Fraction]:
+def enclosing_interval(value: object, bits: int = PREC) -> tuple[Fraction, Fraction]:
     """Rationals lo <= value <= hi for a real constant (lo = hi = value when rational).
 
     For box endpoints given as exact sympy constants (sqrt(2), pi/4, ...): the box that
@@ -185,11 +185,11 @@ def enclosing_interval(value: object) -> tuple[Fraction, Fraction]:
         exact = None
     if exact is not None:
         return exact, exact
-    with _precision():
+    with _precision(bits):  # the endpoints are read at the same precision (exact dyadics)
         ball = _constant(_expr(value))
-    if not ball.is_finite():
-        raise ValueError(f"cannot enclose {value!r}")
-    return _frac(_exact(ball.lower())), _frac(_exact(ball.upper()))
+        if not ball.is_finite():
+            raise ValueError(f"cannot enclose {value!r}")
+        return _frac(_exact(ball.lower())), _frac(_exact(ball.upper()))
 
 
 # ------------------------------------------------------------------ ball primitives

@@ -24,6 +24,7 @@ forms, assembled and checked there with ``romsynth.core.exact``) and
 
 from __future__ import annotations
 
+import dataclasses
 from fractions import Fraction
 from typing import TYPE_CHECKING
 
@@ -119,26 +120,83 @@ def check_lmis(ck: Session, dyn: Dynamics) -> fmpq_mat:
     P = flint(P_sym)
     _require_positive_definite(ck, P)
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
+    dyn, spread2, spread1 = _enclosed(dyn, P, rho)
     M, form = _lyap2_matrix(ck, dyn, P, lam, gamma)
     m2 = ck.margin("lyap2")
-    ok, index = positive_definite(M * (-1) - identity(M.nrows()) * fq(m2))
+    worst = M * (-1) - identity(M.nrows()) * fq(spread2)  # every matrix of the enclosure
+    ok, index = positive_definite(worst - identity(M.nrows()) * fq(m2))
     ck.require(
         "lyap2",
         ok,
         f"{form} <= -{float(m2):.3g} I with lambda = "
-        f"{float(lam):.6g}, gamma = {float(gamma):.6g} {_minors(ok, index)}",
+        f"{float(lam):.6g}, gamma = {float(gamma):.6g} {_minors(ok, index)}{_covered(spread2)}",
     )
-    _margin_is_the_margin(ck, "lyap2", M * (-1), m2)
+    _margin_is_the_margin(ck, "lyap2", worst, m2)
     m1 = ck.margin("lyap1")
-    gap = _output_gap(P, flint(dyn.C), rho)
+    gap = _output_gap(P, flint(dyn.C), rho) - identity(P.nrows()) * fq(spread1)
     ok, index = positive_definite(gap - identity(P.nrows()) * fq(m1))
     ck.require(
         "lyap1",
         ok,
-        f"P - rho C'C >= {float(m1):.3g} I with rho = {float(rho):.6g} {_minors(ok, index)}",
+        f"P - rho C'C >= {float(m1):.3g} I with rho = {float(rho):.6g} "
+        f"{_minors(ok, index)}{_covered(spread1)}",
     )
     _margin_is_the_margin(ck, "lyap1", gap, m1)
     return P
+
+
+def _covered(spread: Fraction) -> str:
+    if not spread:
+        return ""
+    return f", for every matrix within {float(spread):.1e} of the enclosed irrational entries"
+
+
+def _enclosed(dyn: Dynamics, P: fmpq_mat, rho: Fraction) -> tuple[Dynamics, Fraction, Fraction]:
+    """A, E, C at the rational midpoints of verify's own enclosures of their irrational
+    entries (a gain sqrt(10)), and the spectral bounds of what the enclosure leaves out:
+    for lyap2, the largest row sum of |A - A_mid|'|P| + |P||A - A_mid| beside |P||E - E_mid|
+    (the symmetric radius of the LMI matrix); for lyap1, of rho |C'C - C_mid'C_mid|."""
+    A, RA = _split(dyn.A)
+    E, RE = _split(dyn.E)
+    C, RC = _split(dyn.C)
+    if not any(v for R in (RA, RE, RC) for row in R for v in row):
+        return dyn, Fraction(0), Fraction(0)
+    absP = [[abs(Fraction(int(P[i, j].p), int(P[i, j].q))) for j in range(P.ncols())]
+            for i in range(P.nrows())]  # fmt: skip
+    top = _plus(_times(_transpose(RA), absP), _times(absP, RA))
+    PE = _times(absP, RE) if RE and RE[0] and not dyn.vanishes else [[] for _ in absP]
+    rows = [sum(a) + sum(b) for a, b in zip(top, PE, strict=True)]
+    rows += [sum(col) for col in zip(*PE, strict=True)] if PE and PE[0] else []
+    absC = [[abs(Fraction(str(v))) for v in row] for row in C.tolist()]
+    gap = _plus(_plus(_times(_transpose(absC), RC), _times(_transpose(RC), absC)),
+                _times(_transpose(RC), RC))  # fmt: skip
+    spread1 = rho * max((sum(row) for row in gap), default=Fraction(0))
+    return dataclasses.replace(dyn, A=A, E=E, C=C), max(rows, default=Fraction(0)), spread1
+
+
+def _split(m: sp.Matrix) -> tuple[sp.Matrix, list[list[Fraction]]]:
+    """The rational midpoint of a constant matrix and its entrywise radius (0 if rational)."""
+    from romsynth.verify.enclose import enclosing_interval
+
+    mids, radii = [], []
+    for row in m.tolist():
+        pairs = [enclosing_interval(v) for v in row]
+        mids.append([sp.Rational(Fraction(lo + hi) / 2) for lo, hi in pairs])
+        radii.append([(hi - lo) / 2 for lo, hi in pairs])
+    return sp.Matrix(m.rows, m.cols, [v for row in mids for v in row]), radii
+
+
+def _times(a: list[list[Fraction]], b: list[list[Fraction]]) -> list[list[Fraction]]:
+    return [[sum((x * y for x, y in zip(row, col, strict=True)), Fraction(0))
+             for col in zip(*b, strict=True)] for row in a]  # fmt: skip
+
+
+def _plus(a: list[list[Fraction]], b: list[list[Fraction]]) -> list[list[Fraction]]:
+    return [[x + y for x, y in zip(ra, rb, strict=True)] for ra, rb in zip(a, b, strict=True)]
+
+
+def _transpose(a: list[list[Fraction]]) -> list[list[Fraction]]:
+    return [list(col) for col in zip(*a, strict=True)]
 
 
 def _lyap2_matrix(

@@ -17,8 +17,6 @@ eigenvalues in floating point there; exact Routh-Hurwitz determinants here).
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import sympy as sp
 
 from romsynth.model.symbolic import derive_model
@@ -51,7 +49,7 @@ def run_negative(ck: Session) -> None:
     problem = with_interface(ck, load_problem_bytes(ck.raw, ck.problem_path))
     dyn = check_matrices(ck, derive_model(problem), bound_sector=False)
     if "decay_above_alpha" in keys:
-        _confirm_no_decay(ck, dyn.A, Fraction(str(problem.safety.alpha)))
+        _confirm_no_decay(ck, dyn.A, sp.sympify(problem.safety.alpha))
     rest = sorted(keys - {"decay_above_alpha"})
     if rest:
         ck.record(
@@ -62,9 +60,10 @@ def run_negative(ck: Session) -> None:
         )
 
 
-def _confirm_no_decay(ck: Session, A: sp.Matrix, alpha: Fraction) -> None:
-    """No lambda > alpha exists: A + (alpha/2) I is not Hurwitz (exactly)."""
-    shift = sp.Rational(alpha.numerator, 2 * alpha.denominator) * sp.eye(A.shape[0])
+def _confirm_no_decay(ck: Session, A: sp.Matrix, alpha: sp.Expr) -> None:
+    """No lambda > alpha exists: A + (alpha/2) I is not Hurwitz (exactly; alpha may be an
+    exact irrational such as sqrt(2))."""
+    shift = alpha / 2 * sp.eye(A.shape[0])
     hurwitz = is_hurwitz(A + shift)
     ck.require(
         "decay_above_alpha",

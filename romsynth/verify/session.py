@@ -20,7 +20,7 @@ from pathlib import Path
 import sympy as sp
 
 from romsynth.certificate.records import Certificate
-from romsynth.verify.rational import parse_fraction, rational
+from romsynth.verify.rational import fraction_or_none, parse_fraction, rational
 
 __all__ = ["VERIFY_BOXES", "VERIFY_TIME", "Check", "Failed", "Proof", "Session"]
 
@@ -115,9 +115,7 @@ class Session:
             self.require(f"matrix_{name}", False, f"the certificate has no exact matrix {name}")
         rows = record["exact"]
         return (
-            sp.Matrix([[sp.Rational(str(v)) for v in row] for row in rows])
-            if rows
-            else sp.zeros(0, 0)
+            sp.Matrix([[_exact_entry(v) for v in row] for row in rows]) if rows else sp.zeros(0, 0)
         )
 
     def polynomial(self, variables) -> sp.Poly:
@@ -156,6 +154,36 @@ class Session:
         )
 
 
+    def within(self, name: str, low: Fraction, high: Fraction, formula: str, key: str = "") -> None:
+        """The certificate's ``name`` lies in [low, high]: ``same`` for a formula of an
+        irrational declared gain, which verify encloses with its own arithmetic."""
+        if low == high:
+            self.same(name, low, formula, key)
+            return
+        claimed = self.constant(name)
+        ok = low <= claimed <= high
+        self.require(
+            key or name,
+            ok,
+            f"{name} = {float(claimed):.6g} = {formula} at the conservative ends of the enclosed "
+            "irrational gains"
+            if ok
+            else f"the certificate's {name} = {float(claimed):.6g} is not {formula} at the "
+            f"conservative ends of the irrational gains (in [{float(low):.6g}, {float(high):.6g}])",
+            f"constants[{name}]",
+        )
+
+
 def _text(value: Fraction) -> str:
     text = f"{value.numerator}/{value.denominator}" if value.denominator != 1 else str(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _exact_entry(text: object) -> sp.Expr:
+    """A matrix entry: ``p/q``, or an exact constant (``-sqrt(10)``, read by the safe parser)."""
+    value = fraction_or_none(text)
+    if value is not None:
+        return sp.Rational(value.numerator, value.denominator)
+    from romsynth.spec.expressions import exact_constant
+
+    return exact_constant(text)

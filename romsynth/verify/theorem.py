@@ -76,18 +76,43 @@ class _Constants:
     mu: Fraction
     wbar: Fraction
     cbar: Fraction
-    alpha: Fraction
+    alpha: Fraction  # declared gains: the upper ends of verify's own enclosures
     eps: Fraction
     sigma: Fraction | None
+    alpha_range: tuple[Fraction, Fraction] = (Fraction(0), Fraction(0))
+    eps_range: tuple[Fraction, Fraction] = (Fraction(0), Fraction(0))
+    sigma_range: tuple[Fraction, Fraction] | None = None
 
 
 def _constants(ck: Session, s) -> _Constants:
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
     beta, mu = ck.constant("beta"), ck.constant("mu")
     wbar, cbar = ck.constant("wbar"), ck.constant("cbar")
-    alpha, eps = Fraction(str(s.alpha)), Fraction(str(s.epsilon))
-    sigma = None if s.sigma is None else Fraction(str(s.sigma))
-    return _Constants(lam, gamma, rho, beta, mu, wbar, cbar, alpha, eps, sigma)
+    alpha, eps = _gain(s.alpha), _gain(s.epsilon)
+    sigma = None if s.sigma is None else _gain(s.sigma)
+    return _Constants(
+        lam, gamma, rho, beta, mu, wbar, cbar, alpha[1], eps[1], sigma and sigma[1],
+        alpha, eps, sigma,
+    )  # fmt: skip
+
+
+def _gain(value) -> tuple[Fraction, Fraction]:
+    """A declared gain enclosed by rationals (a point when rational; 512 bits for an
+    irrational one such as sqrt(2), finer than certify's 256, so certify's conservative
+    ends lie beyond verify's)."""
+    from romsynth.verify.enclose import enclosing_interval
+
+    return enclosing_interval(value, bits=512)
+
+
+def _wider(pair: tuple[Fraction, Fraction]) -> tuple[Fraction, Fraction]:
+    """The enclosure widened by its width (and 2^-200 relative): how far another sound
+    enclosure (certify's) may reach; a point stays a point."""
+    lo, hi = pair
+    if lo == hi:
+        return pair
+    slack = max(hi - lo, abs(hi) / 2**200)
+    return lo - slack, hi + slack
 
 
 def _gains(dyn: Dynamics, bounds: BoundClaims, rho: Fraction) -> tuple[Fraction, Fraction]:
@@ -136,25 +161,48 @@ def _fixed_point_and_gain(ck: Session, k: _Constants, iota: Fraction) -> list[tu
         "constants[mu]",
     )
     if ck.cert.constant("alpha_max") is not None:
-        ck.same("alpha_max", k.lam - eps * mu / (4 * rho), "lambda - eps mu / (4 rho)")
+        widest = _wider(k.eps_range)[1]
+        ck.within(
+            "alpha_max",
+            k.lam - widest * mu / (4 * rho),
+            k.lam - eps * mu / (4 * rho),
+            "lambda - eps mu / (4 rho)",
+        )
     return [
         ("beta_fixed_point", k.beta, k.beta - iota / k.lam, "beta; margin beta - iota/lambda"),
-        ("gain_condition", k.lam, gain, "lambda; lambda - alpha - eps mu/(4 rho)"),
+        ("gain_condition", k.lam, _gain_range(k, gain), "lambda; lambda - alpha - eps mu/(4 rho)"),
     ]
 
 
 def _inflation(ck: Session, k: _Constants, iota: Fraction, delta: Fraction) -> Fraction:
     """c = (sigma delta^2/4 + iota/mu)/alpha, rebuilt exactly, and c <= cbar."""
-    c = iota / k.mu
-    if k.sigma is not None:
-        c += k.sigma * delta * delta / 4
-    c /= k.alpha
-    ck.same("c", c, "(sigma delta^2/4 + iota/mu)/alpha", key="inflation")
+    alpha_lo = k.alpha_range[0]
+    c = _c(iota, k.mu, k.sigma, delta, alpha_lo)
+    sigma_wide = None if k.sigma_range is None else _wider(k.sigma_range)[1]
+    widest = _c(iota, k.mu, sigma_wide, delta, _wider(k.alpha_range)[0])
+    ck.within("c", c, widest, "(sigma delta^2/4 + iota/mu)/alpha", key="inflation")
+    c = ck.constant("c")  # the certificate's own: exactly the rebuilt one for rational gains
     ck.require(
         "region_closure", c <= k.cbar, f"c = {float(c):.6g} <= cbar = {float(k.cbar):.6g}",
         "constants[cbar]",
     )  # fmt: skip
     return c
+
+
+def _gain_range(k: _Constants, gain: Fraction):
+    """The gain margin verify rebuilt, or for irrational gains the range certify's own
+    conservative enclosure may give (its ends reach at most :func:`_wider`)."""
+    if k.alpha_range[0] == k.alpha_range[1] and k.eps_range[0] == k.eps_range[1]:
+        return gain
+    low = k.lam - _wider(k.alpha_range)[1] - _wider(k.eps_range)[1] * k.mu / (4 * k.rho)
+    return (low, gain)
+
+
+def _c(iota, mu, sigma, delta, alpha) -> Fraction:
+    c = iota / mu
+    if sigma is not None:
+        c += sigma * delta * delta / 4
+    return c / alpha
 
 
 def _recorded_rows(ck: Session, bounds: BoundClaims, beta: Fraction) -> list[tuple]:

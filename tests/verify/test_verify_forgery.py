@@ -149,7 +149,8 @@ def test_an_unknown_constant(drift, tmp_path, capsys) -> None:
     path = tmp_path / "certificate.json"
     path.write_text(json.dumps(data))
     index = len(data["constants"]) - 1
-    with pytest.raises(ProblemError, match=rf"constants\[{index}\]\.name: expected 'L'.*kappa_max"):
+    expected = rf"constants\[{index}\]\.name: expected 'lambda_sup', 'L'.*kappa_max"
+    with pytest.raises(ProblemError, match=expected):
         verify(path, DRIFT)
     assert main(["verify", str(path), str(DRIFT)]) == 2
     assert "certificate.json" in capsys.readouterr().err
