@@ -625,9 +625,7 @@ class _Builder:
             raise self.fail(("start",), "declare exactly one of 'point' or 'box'")
         goal, tolerance = self.build_goal(rom_n)
         horizon = None
-        if start.horizon is not None:
-            if start.point is None:
-                raise self.fail(("start", "horizon"), "given without 'point' (the nominal run)")
+        if start.horizon is not None:  # the nominal run: from the point or the box's centre
             horizon = self.constant(start.horizon, ("start", "horizon"), positive=True)
         if start.point is not None:
             if len(start.point) != n:
@@ -643,11 +641,14 @@ class _Builder:
             raise self.fail(
                 ("start", "box"), f"expected {n} intervals (the FOM state), got {len(start.box)}"
             )
-        box = tuple(
-            self.interval(pair, ("start", "box", i), strict=False)
-            for i, pair in enumerate(start.box)
+        box = tuple(  # irrational ends rounded outward: the box proved contains the declared
+            (rounded(lo, "down"), rounded(hi, "up"))
+            for lo, hi in (
+                self.interval(pair, ("start", "box", i), strict=False)
+                for i, pair in enumerate(start.box)
+            )
         )
-        return StartSpec(None, box, goal, tolerance)
+        return StartSpec(None, box, goal, tolerance, horizon)
 
     def build_goal(self, rom_n: int) -> tuple[tuple[sp.Expr, ...] | None, sp.Expr | None]:
         """start.goal (a ROM point, one constant per ROM state) and its tolerance."""

@@ -174,3 +174,15 @@ def test_an_obstacle_box_is_not_certified_end_to_end(tmp_path) -> None:
     assert cert.status == "not_certified"
     c = cert.condition("start_in_W")
     assert not c.holds and "the start box leaves W" in c.detail
+
+
+def test_a_box_takes_a_horizon_and_its_irrational_ends_are_rounded_outward(tmp_path):
+    text = BOX.read_text().replace("[0.1, 0.3]", "[0.1, sqrt(2)/4]")
+    text = text.replace("  goal: [xg, yg]", "  goal: [xg, yg]\n  horizon: 12", 1)
+    path = tmp_path / "box.yaml"
+    path.write_text(text)
+    p = load_problem(path)
+    assert p.start.horizon == 12
+    lo, hi = p.start.box[1]
+    assert lo == sp.Rational(1, 10) and hi.is_Rational
+    assert sp.sqrt(2) / 4 < hi < sp.sqrt(2) / 4 + sp.Rational(1, 10**70)
