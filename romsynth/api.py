@@ -455,7 +455,7 @@ def simulate(
     from romsynth.pipeline.sweep import Overrides, run_sweep
 
     problem = _loaded(problem)
-    alphas = [float(problem.safety.alpha)] if alphas is None else list(alphas)
+    alphas = [None] if alphas is None else list(alphas)  # None: the declared alpha, exact
     start = None if start is None else tuple(float(v) for v in start)
     out = default_out(problem) if out is None else Path(out)
     label = _label(out, label)

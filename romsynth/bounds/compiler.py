@@ -450,25 +450,36 @@ def constant_ball(expr: sympy.Basic) -> arb:
     return compile_interval([expr], ())([])[0]
 
 
-def constant_interval(expr: sympy.Basic, bits: int = 256) -> tuple[Fraction, Fraction]:
+#: The relative accuracy (bits) a constant's enclosure must reach, and the precisions tried.
+CONSTANT_ACCURACY = 200
+_CONSTANT_PRECISIONS = (256, 1024, 4096)
+
+
+def constant_interval(expr: sympy.Basic) -> tuple[Fraction, Fraction]:
     """Rationals ``lo <= expr <= hi`` for a real constant (``sqrt(10)``, ``pi/4``).
 
-    The ball of :func:`constant_ball` at ``bits`` of precision, its endpoints read exactly
-    (an arb endpoint is a dyadic rational), so the enclosure is rigorous and about
-    ``2^-bits`` wide relative to the value. A rational gives ``lo == hi``.
+    The ball of :func:`constant_ball`, its endpoints read exactly (an arb endpoint is a
+    dyadic rational), so the enclosure is rigorous. The precision is raised (256, 1024,
+    4096 bits) until the ball is accurate to :data:`CONSTANT_ACCURACY` bits relative to
+    the value, so an enclosure never reaches past 0 for a non-zero constant (a difference
+    that cancels, such as pi minus 80 of its digits); a constant that does not reach it is
+    refused. A rational gives ``lo == hi``.
     """
     if isinstance(expr, sympy.Rational):
         value = Fraction(int(expr.p), int(expr.q))
         return value, value
     old = flint.ctx.prec
-    flint.ctx.prec = bits
-    try:  # the endpoints are read at the same precision (outward rounded, exact dyadics)
-        ball = constant_ball(expr)
-        if not ball.is_finite():
-            raise UnsupportedExpressionError(f"{expr} has no finite enclosure")
-        return _dyadic(ball.lower()), _dyadic(ball.upper())
+    try:
+        for bits in _CONSTANT_PRECISIONS:
+            flint.ctx.prec = bits  # endpoints read at the same precision (exact dyadics)
+            ball = constant_ball(expr)
+            if ball.is_finite() and ball.rel_accuracy_bits() >= CONSTANT_ACCURACY:
+                return _dyadic(ball.lower()), _dyadic(ball.upper())
     finally:
         flint.ctx.prec = old
+    raise UnsupportedExpressionError(
+        f"{expr} cannot be enclosed to {CONSTANT_ACCURACY} bits (zero, or too close to it)"
+    )
 
 
 def _dyadic(point: arb) -> Fraction:

@@ -110,16 +110,18 @@ def with_overrides(problem: Problem, overrides: Overrides) -> Problem:
 
 def run_sweep(
     problem: Problem,
-    alphas: list[float],
+    alphas: list[float | None],
     overrides: Overrides,
     progress: Progress | None = None,
     certify_options: CertifyOptions | None = None,
 ) -> list[SweepRun]:
-    """Certify and simulate the problem once per alpha."""
+    """Certify and simulate the problem once per alpha (None: the declared one, exactly as
+    written, e.g. sqrt(2), not its float)."""
     progress = progress or (lambda _line: None)
     runs = []
-    for alpha in alphas:
-        variant = with_overrides(problem, dataclasses.replace(overrides, alpha=alpha))
+    for given in alphas:
+        variant = with_overrides(problem, dataclasses.replace(overrides, alpha=given))
+        alpha = float(problem.safety.alpha) if given is None else given
         progress(f"alpha = {alpha:g}: certify")
         run = certify_run(variant, certify_options or CertifyOptions())
         cert = run.certificate

@@ -372,7 +372,7 @@ def exact_data(A: object, E: object, C: object):
     """A, E (None when there is no disturbance input) and C as enclosed rational matrices.
 
     Rational entries are exact; an irrational constant is enclosed by
-    :func:`romsynth.bounds.compiler.constant_interval` (256 bits, outward rounded), and
+    :func:`romsynth.bounds.compiler.constant_interval` (accurate to 200 bits, outward rounded), and
     every check built from them proves its inequality for the whole enclosure.
     """
     from romsynth.bounds.compiler import constant_interval

@@ -809,10 +809,11 @@ def rounded(value: sp.Expr, side: str) -> sp.Expr:
     """A rational in place of an irrational set bound (``sqrt(26)``), on the safe ``side``.
 
     The workspace Y and the domain D are boxes every bound and check is taken over; an
-    irrational end is replaced by the rational end of a 256-bit interval enclosure of it
-    ("up" or "down", about 1e-76 away), so Y is rounded outward (it contains the declared
-    box) and the coordinate bounds and the disturbance box inward (D lies inside the
-    declared one), and every exact stage works on rationals. A rational stays as it is.
+    irrational end is replaced by the rational end of an interval enclosure of it (accurate
+    to 200 bits: "up" or "down", about 1e-60 relative), so Y is rounded outward (it
+    contains the declared box) and the coordinate bounds and the disturbance box inward
+    (D lies inside the declared one), and every exact stage works on rationals. A
+    rational stays as it is.
     """
     if value.is_Rational:
         return value

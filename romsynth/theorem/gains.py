@@ -2,9 +2,9 @@
 
 A problem may declare an irrational gain (``alpha: sqrt(2)``, ``epsilon: pi``). Theorem 2's
 arithmetic (:mod:`romsynth.theorem.arithmetic`) is exact in rationals, so each gain is
-enclosed by rationals ``lo <= g <= hi`` (an interval evaluation at 256 bits, rounded
-outward; ``lo == hi`` for a rational) and every formula takes the end that makes it
-conservative:
+enclosed by rationals ``lo <= g <= hi`` (an interval evaluation accurate to 200 bits,
+rounded outward, then widened by :data:`WIDEN`; ``lo == hi`` for a rational) and every
+formula takes the end that makes it conservative:
 
 - mu_max = 4 rho (lambda - alpha) / eps and the gain-condition margin lambda - alpha -
   eps mu / (4 rho) decrease in alpha and eps: alpha_hi, eps_hi (a smaller mu is allowed,
@@ -64,8 +64,26 @@ class Gains:
         return thm.inflation(self.alpha[0], mu, iota, sigma, delta)
 
 
+#: An irrational gain's enclosure is widened by this relative amount, so that any finer
+#: sound enclosure (verify's, at 512 bits) lies inside it and verify's rebuilt mu_max, c
+#: and margins are at least as favourable as certify's (arb's balls at different
+#: precisions need not nest by themselves).
+WIDEN = Fraction(1, 2**240)
+
+
+def _widened(pair: Interval) -> Interval:
+    lo, hi = pair
+    if lo == hi:
+        return pair
+    return lo - abs(lo) * WIDEN, hi + abs(hi) * WIDEN
+
+
 def gains_of(problem) -> Gains:
-    """The problem's safety gains, enclosed (module docstring)."""
+    """The problem's safety gains, enclosed (module docstring); each is positive."""
     safety = problem.safety
-    sigma = None if safety.sigma is None else enclose(safety.sigma)
-    return Gains(enclose(safety.alpha), enclose(safety.epsilon), sigma)
+    sigma = None if safety.sigma is None else _widened(enclose(safety.sigma))
+    gains = Gains(_widened(enclose(safety.alpha)), _widened(enclose(safety.epsilon)), sigma)
+    for name, pair in (("alpha", gains.alpha), ("epsilon", gains.epsilon), ("sigma", sigma)):
+        if pair is not None and not pair[0] > 0:
+            raise ValueError(f"safety.{name}'s enclosure [{pair[0]}, {pair[1]}] is not > 0")
+    return gains

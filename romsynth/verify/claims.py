@@ -132,7 +132,7 @@ def _constant_twin(value: float | None, text: object, path: str) -> str | None:
     from romsynth.verify.enclose import enclosing_interval
 
     try:
-        lo, hi = enclosing_interval(exact_constant(text))
+        lo, hi = enclosing_interval(exact_constant(text), bits=512)
     except (ExpressionError, ValueError, TypeError):
         return f"{path}: the exact twin {text!r} is neither a rational nor an exact constant"
     if value is None:
@@ -406,7 +406,7 @@ def _lower_end(text: str) -> Fraction:
     from romsynth.spec.expressions import exact_constant
     from romsynth.verify.enclose import enclosing_interval
 
-    return enclosing_interval(exact_constant(text))[0]
+    return enclosing_interval(exact_constant(text), bits=512)[0]
 
 
 def _check_declared_gains(ck, s, cert) -> None:

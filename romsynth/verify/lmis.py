@@ -180,7 +180,7 @@ def _split(m: sp.Matrix) -> tuple[sp.Matrix, list[list[Fraction]]]:
 
     mids, radii = [], []
     for row in m.tolist():
-        pairs = [enclosing_interval(v) for v in row]
+        pairs = [enclosing_interval(v, bits=512) for v in row]
         mids.append([sp.Rational(Fraction(lo + hi) / 2) for lo, hi in pairs])
         radii.append([(hi - lo) / 2 for lo, hi in pairs])
     return sp.Matrix(m.rows, m.cols, [v for row in mids for v in row]), radii

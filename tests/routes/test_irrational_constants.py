@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from fractions import Fraction
 
+import numpy as np
 import pytest
 import sympy as sp
 
@@ -35,7 +36,7 @@ def test_constant_interval_is_a_rigorous_enclosure():
     lo, hi = constant_interval(sp.sqrt(10))
     assert lo < hi and lo * lo < 10 < hi * hi and hi - lo < Fraction(1, 10**70)
     lo, hi = constant_interval(sp.pi / 4)
-    assert lo < Fraction(314159265358979, 4 * 10**14) + 1 and hi - lo < Fraction(1, 10**70)
+    assert sp.Rational(lo) < sp.pi / 4 < sp.Rational(hi) and hi - lo < Fraction(1, 10**70)
     assert constant_interval(sp.Rational(3, 7)) == (Fraction(3, 7), Fraction(3, 7))
 
 
@@ -224,3 +225,30 @@ def test_the_sos_route_refuses_irrational_coefficients_in_plain_words(tmp_path):
     assert failed[0].key == "linear_error_dynamics" and "-sqrt(2)" in failed[0].detail
     assert "route: lmi or local" in failed[0].detail
     assert verify(tmp_path / "out" / "certificate.json", path).ok
+
+
+def test_irrational_e_and_c_are_enclosed_in_both_lmis():
+    from romsynth.routes.lmi import BoundedRealProgram
+
+    A, E, C = sp.Matrix([[-sp.sqrt(10)]]), sp.Matrix([[sp.sqrt(2)]]), sp.Matrix([[1 / sp.sqrt(3)]])
+    answer, check = BoundedRealProgram(A, E, C).solve_checked(1.0)
+    assert check is not None and check.holds
+    assert 0 < check.lyap2.spread < Fraction(1, 10**60)
+    assert 0 < check.lyap1.spread < Fraction(1, 10**60)
+
+
+def test_p_equal_to_an_irrational_c_squared_is_not_proved_positive():
+    """P - C'C = 3 - sqrt(3)^2 = 0 exactly: no margin exists, whatever the midpoint says."""
+    from romsynth.routes.lmi import LmiAnswer, check_solution
+
+    answer = LmiAnswer(1.0, 0.0, np.array([[3.0]]), "test", "optimal", 0.0)
+    check = check_solution(answer, sp.Matrix([[-5]]), sp.zeros(1, 0), sp.Matrix([[sp.sqrt(3)]]))
+    assert check.lyap2.holds and not check.lyap1.holds
+
+
+def test_simulate_without_alphas_keeps_the_declared_irrational_alpha(tmp_path):
+    path = _variant(tmp_path, "di_alpha", "  alpha: 1\n", "  alpha: sqrt(2)\n")
+    result = romsynth.simulate(path, horizon=1.0, out=tmp_path / "out")
+    (run,) = result.runs
+    assert run.alpha == pytest.approx(float(sp.sqrt(2)), rel=1e-15)
+    assert run.certificate.constant("alpha").exact == "sqrt(2)"  # not its float's rational
