@@ -74,6 +74,17 @@ class Setting:
         x0 = dict(zip(p.fom.states, start, strict=True))
         return [float(e.subs(x0)) for e in p.rom.state_projection]
 
+    @functools.cached_property
+    def start_y_enclosure(self) -> tuple[tuple[Fraction, Fraction], ...]:
+        """Rationals lo_i <= pi_i(x0) <= hi_i for the declared start point, from its exact
+        value (a point when rational, such as 1/5, which no float is; an interval of 200-bit
+        accuracy when irrational), so bounds "at pi(x0)" are bounds at the true point."""
+        from romsynth.bounds.compiler import constant_interval
+
+        p = self.problem
+        x0 = dict(zip(p.fom.states, p.start.point, strict=True))
+        return tuple(constant_interval(sp.nsimplify(e.subs(x0))) for e in p.rom.state_projection)
+
     def start_box_of(self, expr):
         """The bounder box over which ``expr`` (from :meth:`_at_start`) is bounded: the
         point pi(x0) in y for a start point; for a start box X0, the FOM states ``expr``
@@ -82,8 +93,8 @@ class Setting:
 
         p = self.problem
         if p.start.point is not None:
-            y0 = self.start_y
-            return Box(tuple(p.rom.states), tuple(y0), tuple(y0))
+            y0 = self.start_y_enclosure
+            return Box(tuple(p.rom.states), tuple(lo for lo, _ in y0), tuple(hi for _, hi in y0))
         used = sp.sympify(expr).free_symbols
         pairs = [(x, b) for x, b in zip(p.fom.states, p.start.box, strict=True) if x in used]
         pairs = pairs or list(zip(p.fom.states, p.start.box, strict=True))

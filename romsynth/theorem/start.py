@@ -35,13 +35,13 @@ def start_condition(
     """The ``start_in_W`` condition (a list of one) for the start point or box of the problem
     (``function``: the simulation function, whose V a start box is bounded with; None: the
     empirical route's V = ||z||^2)."""
-    from romsynth.bounds import Box, inf
+    from romsynth.bounds import inf
 
     p = s.problem
     if p.start.point is None:
         return [_box_condition(s, v0, beta, c, mu, function)]
     y0 = s.start_y
-    box = Box(tuple(p.rom.states), tuple(y0), tuple(y0))
+    box = s.start_box_of(s.rom_filter.h)  # the exact pi(x0), enclosed by rationals
     h0 = inf(s.rom_filter.h, box, quantity="h(y0)", time_limit=2.0)
     if v0 is None:
         outside = _below_inflation(s, box, y0, c)
@@ -55,8 +55,9 @@ def start_condition(
 def _in_w(s, h_low: Fraction, v0: Fraction, beta: Fraction, c: Fraction, mu: Fraction):
     y0 = s.start_y
     ws = s.problem.certificate.workspace
-    inside_y = all(
-        float(lo) <= v <= float(hi) for v, lo, hi in zip(y0, ws.lower, ws.upper, strict=True)
+    inside_y = all(  # exactly: the enclosure of pi(x0) inside Y's rational ends
+        exact.to_fraction(lo) <= a and b <= exact.to_fraction(hi)
+        for (a, b), lo, hi in zip(s.start_y_enclosure, ws.lower, ws.upper, strict=True)
     )
     b_plus_c = h_low - v0 / mu + c
     ok = inside_y and v0 <= beta and b_plus_c >= 0
