@@ -24,8 +24,8 @@ import yaml
 
 from helpers.exact_fields import ROOT, certificate_of, exact_fields
 
-FAST = ["double_integrator", "manipulator_2link", "cubic_damping", "drag_double_integrator"]
-SLOW = ["current_drift", "double_integrator_walls", "quadrotor_rows"]
+FAST = ["double_integrator", "manipulator_2link", "cubic_damping"]
+SLOW = ["drag_double_integrator", "current_drift", "double_integrator_walls", "quadrotor_rows"]
 
 CODE_WORDS = (
     "N", "s", "u", "numpy", "scipy", "mpmath", "math", "E", "I", "S", "O", "Q", "x", "y",

@@ -128,6 +128,7 @@ def test_a_box_sticking_out_of_y_leaves_the_workspace(run) -> None:
     assert "y1 = pi(x) is -1.2, outside Y's [-1, 5]" in c.detail
 
 
+@pytest.mark.slow  # about 11 s of branch and bound; the other failing boxes run by default
 def test_a_box_that_is_only_not_proved_names_the_failing_bound(run) -> None:
     # inf h (at px = 0.7) and sup V (at px = -0.9, vx = -0.4) sit at different corners: the
     # sampled B stays positive, the separate bounds do not prove it
