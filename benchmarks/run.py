@@ -4,6 +4,7 @@
     python benchmarks/run.py --quick    # one run each, small sizes (CI smoke test); writes
                                         # benchmarks/results/quick/ only (not committed)
     python benchmarks/run.py --only sos,tightness   # some parts only
+    python benchmarks/run.py --quick --problems double_integrator,cubic_damping  # the CI's
 
 Measured here (never asserted in unit tests), all in the same run:
 
@@ -791,6 +792,12 @@ def main() -> int:
         default="certify,cli,lmi,sos,bounds,tightness,latency,simulation",
         help="comma-separated parts to run (default: all)",
     )
+    parser.add_argument(
+        "--problems",
+        default="",
+        help="comma-separated shipped problem names to time (default: every one); the CI "
+        "smoke test times two, to stay inside its time budget",
+    )
     args = parser.parse_args()
     parts = set(args.only.split(","))
     quick = args.quick
@@ -808,6 +815,13 @@ def main() -> int:
     if quick:
         result["notes"].append("--quick: hopper_linear skipped (it certifies in minutes).")
     problems = _problems(quick)
+    if args.problems:
+        wanted = set(args.problems.split(","))
+        unknown = wanted - {p.stem for p in problems}
+        if unknown:
+            parser.error(f"--problems: no shipped problem named {', '.join(sorted(unknown))}")
+        problems = [p for p in problems if p.stem in wanted]
+        result["notes"].append(f"--problems: only {', '.join(p.stem for p in problems)}.")
 
     def reps(path: Path) -> int:
         return 1 if quick else SLOW.get(path.stem, repeats)
