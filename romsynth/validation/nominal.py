@@ -10,6 +10,7 @@ certificates with the constants it needs; the report says "no simulation data" o
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,8 +21,9 @@ from romsynth.spec.problem import Problem
 
 if TYPE_CHECKING:
     from romsynth.filters.rom import RomFilter
+    from romsynth.simulation.closed_loop import Trajectory
 
-__all__ = ["write_nominal"]
+__all__ = ["NominalRun", "nominal_run", "save_nominal", "write_nominal"]
 
 
 def write_nominal(
@@ -59,6 +61,28 @@ def write_nominal(
     ValueError
         The problem's interface is still to be synthesized (pass the certify run's problem).
     """
+    run = nominal_run(problem, certificate, horizon, rom_filter=rom_filter)
+    return None if run is None else save_nominal(folder, run)
+
+
+@dataclass(frozen=True)
+class NominalRun:
+    """The nominal run: its trajectory, Lemma 1's bound along it, the constants used."""
+
+    trajectory: Trajectory
+    lemma1_bound: np.ndarray
+    constants: dict[str, float]
+
+
+def nominal_run(
+    problem: Problem,
+    certificate: Certificate,
+    horizon: float = 10.0,
+    *,
+    rom_filter: RomFilter | None = None,
+) -> NominalRun | None:
+    """The closed loop from the start with the certificate's V (what :func:`write_nominal`
+    saves), or None when the certificate lacks what the run needs."""
     v = _constants(problem, certificate)
     if v is None:
         return None
@@ -66,6 +90,12 @@ def write_nominal(
     bound = np.sqrt(
         traj.V[0] / v["rho"] * np.exp(-v["lambda"] * traj.t) + v["iota"] / (v["lambda"] * v["rho"])
     )
+    return NominalRun(traj, bound, v)
+
+
+def save_nominal(folder: Path, run: NominalRun) -> Path:
+    """Write ``folder/data/nominal.npz`` (module docstring) from a nominal run."""
+    traj, v = run.trajectory, run.constants
     path = Path(folder) / "data" / "nominal.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(
@@ -76,7 +106,7 @@ def write_nominal(
         V=traj.V,
         B=traj.B,
         tracking_error=traj.tracking_error,
-        lemma1_bound=bound,
+        lemma1_bound=run.lemma1_bound,
         c=v["c"],
         beta=v["beta"],
         mu=v["mu"],
