@@ -121,6 +121,8 @@ def check_lmis(ck: Session, dyn: Dynamics) -> fmpq_mat:
     _require_positive_definite(ck, P)
     lam, gamma, rho = ck.constant("lambda"), ck.constant("gamma"), ck.constant("rho")
     dyn, spread2, spread1 = _enclosed(dyn, P, rho)
+    _recorded_spread(ck, "lyap2", spread2)
+    _recorded_spread(ck, "lyap1", spread1)
     M, form = _lyap2_matrix(ck, dyn, P, lam, gamma)
     m2 = ck.margin("lyap2")
     worst = M * (-1) - identity(M.nrows()) * fq(spread2)  # every matrix of the enclosure
@@ -143,6 +145,25 @@ def check_lmis(ck: Session, dyn: Dynamics) -> fmpq_mat:
     )
     _margin_is_the_margin(ck, "lyap1", gap, m1)
     return P
+
+
+def _recorded_spread(ck: Session, key: str, mine: Fraction) -> None:
+    """The ``enclosure_spread`` a condition records (and its detail quotes) is there exactly
+    when the check reads irrational entries, and covers at least verify's own (certify's
+    enclosure is the coarser one)."""
+    condition = ck.cert.condition(key)
+    text = (condition.exact if condition else {}).get("enclosure_spread")
+    recorded = None if text is None else parse_fraction(text, f"{key} enclosure_spread")
+    ok = (recorded is None) == (mine == 0) and (recorded is None or recorded >= mine)
+    ck.require(
+        f"{key}_enclosure",
+        ok,
+        "no irrational entry: a plain exact check"
+        if recorded is None and ok
+        else f"the enclosure of the irrational entries ({float(mine):.1e} by verify's own) is "
+        + ("accounted for" if ok else f"not what the certificate records ({text})"),
+        f"conditions[{key}].exact.enclosure_spread",
+    )
 
 
 def _covered(spread: Fraction) -> str:

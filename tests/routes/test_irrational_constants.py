@@ -252,3 +252,15 @@ def test_simulate_without_alphas_keeps_the_declared_irrational_alpha(tmp_path):
     (run,) = result.runs
     assert run.alpha == pytest.approx(float(sp.sqrt(2)), rel=1e-15)
     assert run.certificate.constant("alpha").exact == "sqrt(2)"  # not its float's rational
+
+
+def test_verify_refuses_a_changed_enclosure_record(sqrt_gain, tmp_path):
+    problem, _, data, _ = sqrt_gain
+    forged = json.loads(json.dumps(data))
+    lyap2 = next(c for c in forged["conditions"] if c["key"] == "lyap2")
+    del lyap2["exact"]["enclosure_spread"]  # as if the check had read no irrational entry
+    path = tmp_path / "forged.json"
+    path.write_text(json.dumps(forged))
+    report = verify(path, problem)
+    assert not report.ok
+    assert any(c.key == "lyap2_enclosure" and not c.holds for c in report.checks)
